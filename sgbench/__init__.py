@@ -1,0 +1,12 @@
+"""sgbench: a benchmark suite for scene-graph-based robot navigation (SAPIEN / ManiSkill3).
+
+``import sgbench`` registers the Gymnasium ids of the shipped tasks
+(``gym.make("sgbench/Pole-v0")``); the simulator is imported only when an
+environment is made.
+"""
+
+__version__ = "0.1.0"
+
+from sgbench.sim.registration import register_gymnasium_envs as _register
+
+_register()

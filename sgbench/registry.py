@@ -1,0 +1,130 @@
+"""One registry mechanism for every kind of plugin.
+
+Tasks, graph builders, text encoders, graph encoders and agents each have a
+:class:`Registry`. A plugin gets into one in three ways:
+
+- a decorator: ``@ENCODERS.register("my-enc")`` (or the ``register_encoder`` alias);
+- an entry point of an installed package, in the registry's group
+  (``[project.entry-points."sgbench.encoders"] my-enc = "mypkg.mod:MyEncoder"``);
+- a ``module:attr`` string wherever a name is asked for (``--encoder mypkg.mod:MyEncoder``).
+
+Unknown names fail with the list of valid ones.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from typing import Any, Callable, Generic, TypeVar
+
+T = TypeVar("T")
+
+
+class RegistryError(KeyError):
+    """An unknown or unloadable plugin name; the message lists the valid names."""
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+@dataclass(frozen=True)
+class Entry(Generic[T]):
+    name: str
+    obj: T
+    description: str
+    source: str  # "builtin", "entry point <dist>", or "module:attr"
+
+
+def _first_line(obj: Any) -> str:
+    doc = inspect.getdoc(obj) or ""
+    return doc.strip().splitlines()[0] if doc.strip() else ""
+
+
+def load_object(path: str) -> Any:
+    """Import ``module:attr`` (attr may be dotted)."""
+    module_name, _, attr = path.partition(":")
+    if not module_name or not attr:
+        raise RegistryError(f"{path!r} is not of the form 'module:attr'")
+    try:
+        obj = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise RegistryError(f"cannot import module {module_name!r} for {path!r}: {exc}") from exc
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise RegistryError(f"module {module_name!r} has no attribute {attr!r} (from {path!r})") from None
+    return obj
+
+
+class Registry(Generic[T]):
+    """Named plugins of one kind.
+
+    :param kind: what the plugins are, in words ("graph encoder"), for messages.
+    :param group: the entry-point group scanned for installed plugins, or ``None``.
+    """
+
+    def __init__(self, kind: str, group: str | None = None):
+        self.kind = kind
+        self.group = group
+        self._entries: dict[str, Entry[T]] = {}
+        self._entry_points_loaded = group is None
+
+    def register(self, name: str, obj: T | None = None, *, description: str | None = None,
+                 override: bool = False, source: str = "builtin") -> Callable[[T], T] | T:
+        """Register ``obj`` under ``name``; without ``obj``, a decorator."""
+
+        def add(target: T) -> T:
+            if not name or ":" in name:
+                raise ValueError(f"invalid {self.kind} name {name!r}: non-empty and without ':'")
+            if name in self._entries and not override and self._entries[name].obj is not target:
+                raise ValueError(f"{self.kind} {name!r} is already registered ({self._entries[name].source})")
+            self._entries[name] = Entry(name, target, description or _first_line(target), source)
+            return target
+
+        return add if obj is None else add(obj)
+
+    def _load_entry_points(self) -> None:
+        if self._entry_points_loaded:
+            return
+        self._entry_points_loaded = True
+        for ep in entry_points(group=self.group):
+            if ep.name in self._entries:
+                continue
+            try:
+                obj = ep.load()
+            except Exception as exc:  # a broken plugin must not hide the others
+                raise RegistryError(f"{self.kind} plugin {ep.name!r} ({ep.value}, entry point group "
+                                    f"{self.group!r}) failed to load: {exc}") from exc
+            dist = getattr(ep, "dist", None)
+            self.register(ep.name, obj, source=f"entry point {dist.name if dist else ep.value}")
+
+    def names(self) -> list[str]:
+        self._load_entry_points()
+        return sorted(self._entries)
+
+    def entries(self) -> list[Entry[T]]:
+        self._load_entry_points()
+        return [self._entries[n] for n in sorted(self._entries)]
+
+    def entry(self, name: str) -> Entry[T]:
+        """The entry of ``name``, or of a ``module:attr`` path (imported, not registered)."""
+        if ":" in name:
+            obj = load_object(name)
+            return Entry(name, obj, _first_line(obj), name)
+        self._load_entry_points()
+        try:
+            return self._entries[name]
+        except KeyError:
+            valid = ", ".join(self.names()) or "(none)"
+            raise RegistryError(f"unknown {self.kind} {name!r}; valid {self.kind}s: {valid} "
+                                f"(or a 'module:attr' path)") from None
+
+    def get(self, name: str) -> T:
+        return self.entry(name).obj
+
+    def __contains__(self, name: str) -> bool:
+        self._load_entry_points()
+        return name in self._entries

@@ -1,0 +1,1 @@
+"""Simulation: task specs, the robot, the ManiSkill3 task and its Gymnasium face."""

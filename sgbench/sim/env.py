@@ -1,0 +1,224 @@
+"""One ManiSkill3 task that builds any sgbench task spec.
+
+The Gymnasium-facing environment (numpy, unbatched, seeded by ``reset``) is
+:class:`sgbench.sim.gym_env.NavigationGymEnv`; this is the ManiSkill side, batched
+torch as ManiSkill's own tasks are, for users of ManiSkill's tools.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import sapien
+import torch
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils import sapien_utils
+from mani_skill.utils.structs.types import SimConfig
+
+from sgbench.sim import episode as rules
+from sgbench.sim.objects import SceneObject, ground_truth_objects
+from sgbench.sim.robot import CAMERA_LINK, ROBOT_RADIUS, DiffDriveBase
+from sgbench.sim.scene import BuiltScene, build_scene, place_chairs
+from sgbench.sim.spec import TaskSpec
+from sgbench.sim.tasks import get_task_spec
+
+SIM_FREQ = 60
+"""Physics steps per second (the authors' 1/60 s)."""
+CONTROL_FREQ = 15
+"""Actions per second: 4 physics steps per action."""
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """What one episode is: target placement, chair configuration and start pose."""
+
+    target_index: int
+    chair_config: int | None
+    start: rules.StartPose
+
+    @property
+    def options(self) -> dict:
+        """The ``reset`` options that replay this episode exactly."""
+        return dict(target_index=self.target_index, chair_config=self.chair_config,
+                    start_pose=[self.start.x, self.start.y, self.start.yaw])
+
+
+class SceneGraphNavEnv(BaseEnv):
+    """**Task Description:** drive a differential-drive base to the target object named
+    by the text command (the bowl on a table) until it is within 1.1 m of it and faces
+    it within 13 degrees, without touching anything (SGN-CIRL, Section III.B).
+
+    **Randomizations:** the target placement (one of the spec's ``targets``), the chair
+    configuration (tasks with ``chair_configs``), the start distance R and heading error
+    phi (uniform over the spec's ranges unless given in ``reset`` options), the start
+    position angle alpha (uniform, resampled until the start pose is admissible).
+
+    **Success Conditions:** distance error <= 1.1 m and angle error <= 13 degrees.
+    **Failure:** any contact of the robot with a wall, furniture, obstacle or chair.
+    Episodes are cut after the spec's ``max_steps`` (512) actions as a time-out.
+
+    ``reset(options=...)`` accepts ``target_index``, ``chair_config``,
+    ``start_distance`` (R, m), ``heading_error`` (phi, rad) and ``start_pose``
+    ([x, y, yaw] in the map frame), each overriding its random draw.
+    """
+
+    SUPPORTED_ROBOTS = [DiffDriveBase.uid]
+    SUPPORTED_REWARD_MODES = ("sparse", "none")
+    agent: DiffDriveBase
+
+    def __init__(self, *args, task: str = "pole", camera_size: int | list[int] = 64, camera_fov: float = 1.2,
+                 robot_uids: str = DiffDriveBase.uid, **kwargs):
+        self.spec: TaskSpec = get_task_spec(task)
+        width, height = (camera_size, camera_size) if isinstance(camera_size, int) else camera_size
+        self.camera_width, self.camera_height, self.camera_fov = int(width), int(height), float(camera_fov)
+        self.episode: EpisodeConfig | None = None
+        self.collided = False
+        self._target_xy = np.zeros(2)
+        kwargs.setdefault("reward_mode", "sparse")
+        kwargs.setdefault("render_backend", "cpu")
+        super().__init__(*args, robot_uids=robot_uids, **kwargs)
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def _default_sim_config(self):
+        return SimConfig(sim_freq=SIM_FREQ, control_freq=CONTROL_FREQ)
+
+    @property
+    def _default_sensor_configs(self):
+        return [CameraConfig("camera", pose=sapien.Pose(), width=self.camera_width, height=self.camera_height,
+                             fov=self.camera_fov, near=0.05, far=20.0,
+                             mount=self.agent.robot.links_map[CAMERA_LINK])]
+
+    @property
+    def _default_human_render_camera_configs(self):
+        w, d = self.spec.room.size
+        pose = sapien_utils.look_at(eye=[w / 2, d / 2 - 0.01, 1.2 * max(w, d)], target=[w / 2, d / 2, 0.0])
+        return [CameraConfig("overview", pose=pose, width=320, height=240, fov=0.9, near=0.1, far=50.0)]
+
+    def _load_agent(self, options: dict):
+        super()._load_agent(options, sapien.Pose())
+
+    def _load_scene(self, options: dict):
+        self.built: BuiltScene = build_scene(self.scene, self.spec)
+
+    def _after_reconfigure(self, options):
+        self._base_body = self.agent.base_link._objs[0]
+
+    # ------------------------------------------------------------------ episodes
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
+        spec, rng = self.spec, self._episode_rng
+        # always draw every quantity, in one order, so options never shift the stream
+        target_index = int(rng.randint(len(spec.targets)))
+        chair_config = int(rng.randint(len(spec.chair_configs))) if spec.chair_configs else None
+        distance = float(rng.uniform(*spec.episode.start_distance))
+        heading_error = float(rng.uniform(*spec.episode.start_heading_error))
+        target_index = int(options.get("target_index", target_index))
+        if not 0 <= target_index < len(spec.targets):
+            raise ValueError(f"target_index {target_index} out of range: task {spec.name!r} has {len(spec.targets)} targets")
+        if options.get("chair_config") is not None:
+            chair_config = int(options["chair_config"])
+            if not 0 <= chair_config < len(spec.chair_configs):
+                raise ValueError(f"chair_config {chair_config} out of range: task {spec.name!r} has "
+                                 f"{len(spec.chair_configs)} chair configurations")
+        target = spec.targets[target_index]
+        self._target_xy = np.array(target.position[:2])
+        plan = spec.floor_plan(chair_config)
+        if options.get("start_pose") is not None:
+            x, y, yaw = (float(v) for v in options["start_pose"])
+            clearance = float(plan.clearance(np.array([x, y])))
+            if clearance <= ROBOT_RADIUS:
+                raise ValueError(f"start_pose {[x, y, yaw]} collides: clearance {clearance:.3f} m < robot radius {ROBOT_RADIUS} m")
+            dist, ang = rules.errors(x, y, yaw, self._target_xy)
+            start = rules.StartPose(x, y, yaw, dist, ang, math.atan2(y - self._target_xy[1], x - self._target_xy[0]), 0)
+        else:
+            start = rules.sample_start_pose(
+                plan, self._target_xy,
+                float(options.get("start_distance", distance)), float(options.get("heading_error", heading_error)),
+                rng, ROBOT_RADIUS, spec.episode.max_start_tries)
+        self.built.target.set_pose(sapien.Pose(list(target.position)))
+        if spec.chair_configs:
+            place_chairs(self.built, spec.chair_configs[chair_config])
+        self.agent.robot.set_qpos(torch.tensor([[start.x, start.y, start.yaw]], dtype=torch.float32))
+        self.agent.robot.set_qvel(torch.zeros((1, 3)))
+        self.episode = EpisodeConfig(target_index, chair_config, start)
+        self.collided = False
+        self._refresh_state()
+
+    @property
+    def command(self) -> str:
+        """The episode's text command."""
+        return self.spec.targets[self.episode.target_index].command
+
+    def ground_truth_objects(self) -> list[SceneObject]:
+        """The objects of the current episode's scene (walls, furniture, chairs, target)."""
+        return ground_truth_objects(self.spec, self.episode.target_index, self.episode.chair_config)
+
+    # ------------------------------------------------------------------ state
+    def base_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(pose [x, y, yaw] in the map frame, velocity [forward m/s, yaw rate rad/s])."""
+        if self.gpu_sim_enabled:
+            qpos = self.agent.robot.get_qpos()[0].cpu().numpy().astype(np.float64)
+            qvel = self.agent.robot.get_qvel()[0].cpu().numpy().astype(np.float64)
+        else:  # the numpy arrays of the one PhysX articulation, without torch
+            px = self.agent.robot._objs[0]
+            qpos, qvel = px.qpos.astype(np.float64), px.qvel.astype(np.float64)
+        yaw = float(rules.wrap_angle(qpos[2]))
+        forward = qvel[0] * math.cos(yaw) + qvel[1] * math.sin(yaw)
+        return np.array([qpos[0], qpos[1], yaw]), np.array([forward, qvel[2]])
+
+    def _robot_in_contact(self) -> bool:
+        """Whether the robot's base touches anything (PhysX contact report)."""
+        base = self._base_body
+        for contact in self.scene.px.get_contacts():
+            if contact.bodies[0] is base or contact.bodies[1] is base:
+                if any(p.separation < 1e-3 for p in contact.points):
+                    return True
+        return False
+
+    def _refresh_state(self) -> None:
+        """Read the base's pose and velocity once per control step (everything else reuses them)."""
+        self.pose, self.velocity = self.base_state()
+        self.distance_error, self.angle_error = rules.errors(*self.pose, self._target_xy)
+
+    def _after_control_step(self):
+        self.collided = self.collided or self._robot_in_contact()
+        self._refresh_state()
+
+    def outcome(self) -> dict[str, bool | float]:
+        """The episode's state after the last step, as plain Python values."""
+        ep = self.spec.episode
+        within = rules.is_success(self.distance_error, self.angle_error, ep.success_distance,
+                                  math.radians(ep.success_angle_deg))
+        success = within and not self.collided
+        time_out = not success and not self.collided and int(self._elapsed_steps[0]) >= ep.max_steps
+        failed = self.collided or time_out
+        reward = rules.step_reward(self.distance_error, self.angle_error, ep.success_distance,
+                                   math.radians(ep.success_angle_deg), failed)
+        return dict(success=success, collision=self.collided, time_out=time_out,
+                    distance_error=self.distance_error, angle_error=self.angle_error, reward=reward)
+
+    def evaluate(self) -> dict:
+        out = self.outcome()
+        flags = np.array([[out["success"], out["collision"], out["time_out"]]])
+        errs = np.array([[out["distance_error"], out["angle_error"], out["reward"]]], dtype=np.float32)
+        return dict(
+            success=torch.from_numpy(flags[:, 0]), fail=torch.from_numpy(flags[:, 1]),
+            collision=torch.from_numpy(flags[:, 1]), time_out=torch.from_numpy(flags[:, 2]),
+            distance_error=torch.from_numpy(errs[:, 0]), angle_error=torch.from_numpy(errs[:, 1]),
+            reward=torch.from_numpy(errs[:, 2]),
+        )
+
+    def _get_obs_extra(self, info: dict):
+        return dict(pose=torch.from_numpy(self.pose.astype(np.float32))[None],
+                    velocity=torch.from_numpy(self.velocity.astype(np.float32))[None])
+
+    def compute_sparse_reward(self, obs, action, info: dict):
+        return info["reward"]
+
+
+from sgbench.sim.registration import register_maniskill_envs  # noqa: E402
+
+register_maniskill_envs(SceneGraphNavEnv)

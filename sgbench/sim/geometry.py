@@ -1,0 +1,81 @@
+"""Planar (top-down) geometry of a scene, in the map frame.
+
+The map frame has its origin at the room's south-west inner corner, x pointing east,
+y north, z up; lengths are metres and angles radians (yaw counter-clockwise from +x).
+Every obstacle stands on the floor, so a footprint (a circle or an oriented rectangle)
+is all the start-pose sampler and the grid planner need to tell free space from
+occupied space for a disc-shaped robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Literal
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The floor area of one obstacle.
+
+    :param kind: ``"box"`` (oriented rectangle) or ``"circle"``.
+    :param center: (x, y) centre in the map frame, metres.
+    :param half_extent: (hx, hy) half side lengths of a box in its own frame, metres.
+    :param yaw: rotation of a box about z, radians.
+    :param radius: radius of a circle, metres.
+    :param name: the object's id, for messages.
+    """
+
+    kind: Literal["box", "circle"]
+    center: tuple[float, float]
+    half_extent: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
+    radius: float = 0.0
+    name: str = ""
+
+    def signed_distance(self, xy: np.ndarray) -> np.ndarray:
+        """Signed distance (metres) from points ``xy[..., 2]`` to the boundary: < 0 inside."""
+        p = np.asarray(xy, dtype=np.float64) - np.asarray(self.center)
+        if self.kind == "circle":
+            return np.linalg.norm(p, axis=-1) - self.radius
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        local = np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
+        q = np.abs(local) - np.asarray(self.half_extent)
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+        inside = np.minimum(np.max(q, axis=-1), 0.0)
+        return outside + inside
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        return self.signed_distance(xy) < 0.0
+
+
+@dataclass(frozen=True)
+class FloorPlan:
+    """The free floor of a room: its size and the footprints standing on it.
+
+    :param size: (width along x, depth along y) of the room's inner floor, metres.
+    :param footprints: obstacles on the floor (furniture, obstacles, chairs).
+    """
+
+    size: tuple[float, float]
+    footprints: tuple[Footprint, ...]
+
+    def with_footprints(self, extra: Iterable[Footprint]) -> "FloorPlan":
+        return FloorPlan(self.size, self.footprints + tuple(extra))
+
+    def clearance(self, xy: np.ndarray) -> np.ndarray:
+        """Distance (metres) from points ``xy[..., 2]`` to the nearest wall or obstacle.
+
+        Negative inside an obstacle or outside the room.
+        """
+        xy = np.asarray(xy, dtype=np.float64)
+        w, d = self.size
+        best = np.minimum.reduce([xy[..., 0], w - xy[..., 0], xy[..., 1], d - xy[..., 1]])
+        for fp in self.footprints:
+            best = np.minimum(best, fp.signed_distance(xy))
+        return best
+
+    def is_free(self, xy: np.ndarray, radius: float) -> np.ndarray:
+        """Whether a disc of ``radius`` metres centred at ``xy`` touches nothing."""
+        return self.clearance(xy) > radius

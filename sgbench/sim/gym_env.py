@@ -1,0 +1,147 @@
+"""The standard Gymnasium environment of every sgbench task.
+
+``gym.make("sgbench/Pole-v0", track="state")`` gives a plain ``gymnasium.Env``: numpy
+observations without a batch dimension, Python rewards and flags, seeding through
+``reset(seed=...)`` as Gymnasium's rules say. Underneath runs the ManiSkill3 task
+:class:`sgbench.sim.env.SceneGraphNavEnv` on SAPIEN (one CPU environment).
+
+Observation tracks (a ``spaces.Dict``; every track keeps its parts separate):
+
+- ``state``: ``velocity`` (forward m/s, yaw rate rad/s), ``pose`` (x m, y m, yaw rad,
+  map frame), ``command`` (the text command's embedding, ``text_encoder``'s dim).
+- ``rgb``: the same plus ``rgb``, the forward camera's image (H, W, 3) uint8.
+
+The observation is produced after the action has been applied: no one-step lag.
+``info`` reports ``success``, ``collision``, ``time_out``, ``distance_error`` (m),
+``angle_error`` (rad), ``elapsed_steps``, ``target_index``, ``chair_config`` and
+``command`` (the text).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sgbench.sim.env import SceneGraphNavEnv
+from sgbench.sim.objects import SceneObject
+from sgbench.sim.robot import MAX_FORWARD_SPEED, MAX_YAW_RATE
+from sgbench.text import make_text_encoder
+
+TRACKS = ("state", "rgb")
+_MS_OBS_MODE = {"state": "none", "rgb": "rgb"}
+
+
+class NavigationGymEnv(gym.Env):
+    """A sgbench task as a Gymnasium environment.
+
+    :param task: a registered task name (``sgbench tasks``) or a spec ``.toml`` path.
+    :param track: ``"state"`` or ``"rgb"``.
+    :param camera_size: camera resolution, an int (square) or (width, height); the
+        paper used 400.
+    :param text_encoder: registered text encoder for the command (``sgbench list text-encoders``).
+    :param text_encoder_options: keyword options of that encoder.
+    :param render_mode: ``None`` or ``"rgb_array"`` (a top-down SAPIEN view of the room).
+    :param sim_options: extra keyword arguments for the ManiSkill environment.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 15}
+
+    def __init__(self, task: str = "pole", track: str = "state", camera_size: int | tuple[int, int] = 64,
+                 text_encoder: str = "hashing", text_encoder_options: dict | None = None,
+                 render_mode: str | None = None, sim_options: dict | None = None):
+        if track not in TRACKS:
+            raise ValueError(f"unknown track {track!r}; valid tracks: {', '.join(TRACKS)}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        self.track = track
+        self.render_mode = render_mode
+        self.sim = SceneGraphNavEnv(task=task, obs_mode=_MS_OBS_MODE[track], camera_size=camera_size,
+                                    render_mode="rgb_array" if render_mode else None, **(sim_options or {}))
+        self.spec_task = self.sim.spec
+        self.text_encoder = make_text_encoder(text_encoder, **(text_encoder_options or {}))
+        commands = sorted({t.command for t in self.spec_task.targets})
+        self._command_embedding = dict(zip(commands, self.text_encoder.encode(commands)))
+
+        w, d = self.spec_task.room.size
+        parts = {
+            "velocity": spaces.Box(np.array([-2 * MAX_FORWARD_SPEED, -2 * MAX_YAW_RATE], np.float32),
+                                   np.array([2 * MAX_FORWARD_SPEED, 2 * MAX_YAW_RATE], np.float32), dtype=np.float32),
+            "pose": spaces.Box(np.array([0.0, 0.0, -math.pi], np.float32), np.array([w, d, math.pi], np.float32),
+                               dtype=np.float32),
+            "command": spaces.Box(-1.0, 1.0, (self.text_encoder.dim,), dtype=np.float32),
+        }
+        if track == "rgb":
+            parts["rgb"] = spaces.Box(0, 255, (self.sim.camera_height, self.sim.camera_width, 3), dtype=np.uint8)
+        self.observation_space = spaces.Dict(parts)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self._lows = {k: s.low for k, s in parts.items() if k in ("velocity", "pose")}
+        self._highs = {k: s.high for k, s in parts.items() if k in ("velocity", "pose")}
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode.
+
+        With ``seed``, the episode (target, chairs, start pose) and all that follows are
+        reproducible; without one, the environment's generator moves on. ``options``
+        may fix ``target_index``, ``chair_config``, ``start_distance`` (m),
+        ``heading_error`` (rad) or ``start_pose`` ([x, y, yaw]).
+        """
+        super().reset(seed=seed)
+        sim_seed = int(self.np_random.integers(0, 2**31 - 1))
+        raw, _ = self.sim.reset(seed=sim_seed, options=dict(options or {}))
+        return self._observation(raw), self._info(self.sim.outcome())
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float32)
+        if action.shape != (2,):
+            raise ValueError(f"action must have shape (2,) (forward, yaw rate in [-1, 1]); got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite; got {action}")
+        raw, _, _, _, _ = self.sim.step(action)
+        out = self.sim.outcome()
+        terminated = bool(out["success"] or out["collision"])
+        truncated = bool(out["time_out"])
+        return self._observation(raw), float(out["reward"]), terminated, truncated, self._info(out)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self.sim.render_rgb_array()[0].cpu().numpy()
+
+    def close(self):
+        if getattr(self, "sim", None) is not None:
+            self.sim.close()
+            self.sim = None
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def command(self) -> str:
+        return self.sim.command
+
+    def ground_truth_objects(self) -> list[SceneObject]:
+        """The scene's objects this episode (for graph builders; never in the observation)."""
+        return self.sim.ground_truth_objects()
+
+    def _observation(self, raw: Any) -> dict[str, np.ndarray]:
+        obs = {
+            "velocity": np.clip(self.sim.velocity, self._lows["velocity"], self._highs["velocity"]).astype(np.float32),
+            "pose": np.clip(self.sim.pose, self._lows["pose"], self._highs["pose"]).astype(np.float32),
+            "command": self._command_embedding[self.sim.command].copy(),
+        }
+        if self.track == "rgb":
+            obs["rgb"] = raw["sensor_data"]["camera"]["rgb"][0].numpy()
+        return obs
+
+    def _info(self, out: dict) -> dict:
+        ep = self.sim.episode
+        return dict(
+            success=bool(out["success"]), collision=bool(out["collision"]), time_out=bool(out["time_out"]),
+            distance_error=float(out["distance_error"]), angle_error=float(out["angle_error"]),
+            elapsed_steps=int(self.sim.elapsed_steps[0]), target_index=ep.target_index,
+            chair_config=ep.chair_config, command=self.sim.command,
+            start_distance=ep.start.distance, start_heading_error=ep.start.heading_error,
+        )

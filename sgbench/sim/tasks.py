@@ -1,0 +1,47 @@
+"""The task registry: names of the shipped task specs in ``tasks/`` and users' own.
+
+A task is a spec file; ``get_task_spec`` accepts a registered name (``"pole"``) or a
+path to a ``.toml`` file, and caches parsed specs.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from sgbench.registry import Registry
+from sgbench.sim.spec import TaskSpec, load_task_spec
+
+TASKS: Registry[Path] = Registry("task", group="sgbench.tasks")
+
+TASKS_DIR = Path(os.environ.get("SGBENCH_TASKS_DIR", Path(__file__).resolve().parents[2] / "tasks"))
+"""Where the shipped specs live: the repository's ``tasks/`` (``SGBENCH_TASKS_DIR`` overrides)."""
+
+BUILTIN_TASKS = {
+    "pole": "The paper's simple scene: one table, five bowl positions, a red pole in front.",
+    "two-wall": "The paper's complex scene: blue and yellow walls with a table each, obstacles.",
+    "random-chairs": "The two-wall room with red and black chairs in 9 configurations of 0-3 chairs.",
+}
+for _name, _text in BUILTIN_TASKS.items():
+    TASKS.register(_name, TASKS_DIR / f"{_name}.toml", description=_text)
+
+
+def task_path(task: str | Path) -> Path:
+    """The spec file of a task name or path."""
+    if isinstance(task, Path) or str(task).endswith(".toml"):
+        return Path(task)
+    obj = TASKS.get(str(task))
+    return Path(obj)
+
+
+@lru_cache(maxsize=None)
+def _load(path: Path, mtime: float) -> TaskSpec:
+    return load_task_spec(path)
+
+
+def get_task_spec(task: str | Path) -> TaskSpec:
+    """Parse (once) and return the spec of a task name or ``.toml`` path."""
+    path = task_path(task).resolve()
+    mtime = path.stat().st_mtime if path.exists() else 0.0
+    return _load(path, mtime)
