@@ -8,6 +8,7 @@ torch as ManiSkill's own tasks are, for users of ManiSkill's tools.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,6 +78,10 @@ class SceneGraphNavEnv(BaseEnv):
         self.episode: EpisodeConfig | None = None
         self.collided = False
         self._target_xy = np.zeros(2)
+        if max(self.camera_width, self.camera_height) <= 128:
+            # lavapipe renders small frames faster on one thread (measured 1.0-2.5 ms vs
+            # 2.2-3.7 ms at 64x64); it reads this before the first render device exists.
+            os.environ.setdefault("LP_NUM_THREADS", "1")
         kwargs.setdefault("reward_mode", "sparse")
         kwargs.setdefault("render_backend", "cpu")
         super().__init__(*args, robot_uids=robot_uids, **kwargs)
@@ -106,6 +111,7 @@ class SceneGraphNavEnv(BaseEnv):
 
     def _after_reconfigure(self, options):
         self._base_body = self.agent.base_link._objs[0]
+        self._base_controller = self.agent.controller.controllers["base"]
 
     # ------------------------------------------------------------------ episodes
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
@@ -148,6 +154,11 @@ class SceneGraphNavEnv(BaseEnv):
         self._refresh_state()
 
     @property
+    def target_position(self) -> np.ndarray:
+        """(x, y) of this episode's target in the map frame, metres (privileged)."""
+        return self._target_xy.copy()
+
+    @property
     def command(self) -> str:
         """The episode's text command."""
         return self.spec.targets[self.episode.target_index].command
@@ -177,6 +188,28 @@ class SceneGraphNavEnv(BaseEnv):
                 if any(p.separation < 1e-3 for p in contact.points):
                     return True
         return False
+
+    def advance(self, action) -> None:
+        """One control step (4 physics steps) without building ManiSkill's observation,
+        info and reward: the Gymnasium environment's path, which reads :meth:`outcome`,
+        :attr:`pose`, :attr:`velocity` and the camera itself. ``step`` stays ManiSkill's."""
+        if self.gpu_sim_enabled:
+            self._step_action(action)
+        else:  # BaseEnv._step_action without its torch batching: one CPU env, one base controller
+            self._base_controller.set_action(action)
+            self._before_control_step()
+            for _ in range(self._sim_steps_per_control):
+                self._before_simulation_step()
+                self.scene.step()
+                self._after_simulation_step()
+            self._after_control_step()
+        self._elapsed_steps += 1
+
+    def camera_images(self) -> dict[str, np.ndarray]:
+        """Render the forward camera now: the textures of the obs mode (``rgb`` (H, W, 3)
+        uint8; ``depth`` (H, W, 1) int16 mm; ``segmentation`` (H, W, 1) int16), numpy."""
+        data = self._get_obs_sensor_data()["camera"]
+        return {k: v[0].cpu().numpy() for k, v in data.items()}
 
     def _refresh_state(self) -> None:
         """Read the base's pose and velocity once per control step (everything else reuses them)."""

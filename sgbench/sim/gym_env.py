@@ -20,8 +20,6 @@ The observation is produced after the action has been applied: no one-step lag.
 from __future__ import annotations
 
 import math
-from typing import Any
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -92,8 +90,8 @@ class NavigationGymEnv(gym.Env):
         """
         super().reset(seed=seed)
         sim_seed = int(self.np_random.integers(0, 2**31 - 1))
-        raw, _ = self.sim.reset(seed=sim_seed, options=dict(options or {}))
-        return self._observation(raw), self._info(self.sim.outcome())
+        self.sim.reset(seed=sim_seed, options=dict(options or {}))
+        return self._observation(), self._info(self.sim.outcome())
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float32)
@@ -101,11 +99,11 @@ class NavigationGymEnv(gym.Env):
             raise ValueError(f"action must have shape (2,) (forward, yaw rate in [-1, 1]); got {action.shape}")
         if not np.all(np.isfinite(action)):
             raise ValueError(f"action must be finite; got {action}")
-        raw, _, _, _, _ = self.sim.step(action)
+        self.sim.advance(action)
         out = self.sim.outcome()
         terminated = bool(out["success"] or out["collision"])
         truncated = bool(out["time_out"])
-        return self._observation(raw), float(out["reward"]), terminated, truncated, self._info(out)
+        return self._observation(), float(out["reward"]), terminated, truncated, self._info(out)
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -122,18 +120,23 @@ class NavigationGymEnv(gym.Env):
     def command(self) -> str:
         return self.sim.command
 
+    @property
+    def target_position(self) -> np.ndarray:
+        """(x, y) of the target, map frame, metres: privileged, for scripted agents and maps."""
+        return self.sim.target_position
+
     def ground_truth_objects(self) -> list[SceneObject]:
         """The scene's objects this episode (for graph builders; never in the observation)."""
         return self.sim.ground_truth_objects()
 
-    def _observation(self, raw: Any) -> dict[str, np.ndarray]:
+    def _observation(self) -> dict[str, np.ndarray]:
         obs = {
             "velocity": np.clip(self.sim.velocity, self._lows["velocity"], self._highs["velocity"]).astype(np.float32),
             "pose": np.clip(self.sim.pose, self._lows["pose"], self._highs["pose"]).astype(np.float32),
             "command": self._command_embedding[self.sim.command].copy(),
         }
         if self.track == "rgb":
-            obs["rgb"] = raw["sensor_data"]["camera"]["rgb"][0].numpy()
+            obs["rgb"] = self.sim.camera_images()["rgb"]
         return obs
 
     def _info(self, out: dict) -> dict:
