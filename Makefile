@@ -1,0 +1,21 @@
+# Two entry points (see README): `make demo` (the main job) and `make test`.
+# Both run the idempotent set-up first; it installs only what is missing.
+VENV ?= .venv
+export SGBENCH_VENV := $(abspath $(VENV))
+
+.PHONY: setup demo test bench clean
+
+setup:
+	bash scripts/setup.sh
+
+demo: setup
+	$(VENV)/bin/sgbench demo --out out/demo
+
+test: setup
+	$(VENV)/bin/python -m pytest -q
+
+bench: setup
+	$(VENV)/bin/sgbench bench env
+
+clean:
+	rm -rf out .pytest_cache

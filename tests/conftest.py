@@ -1,0 +1,22 @@
+import os
+
+import pytest
+
+os.environ.setdefault("LP_NUM_THREADS", "1")
+
+
+@pytest.fixture(scope="session")
+def make_env():
+    """Build NavigationGymEnvs, closed at the end of the session (one render device per process)."""
+    from sgbench.sim.gym_env import NavigationGymEnv
+
+    made = []
+
+    def make(task="pole", track="state", **kwargs):
+        env = NavigationGymEnv(task=task, track=track, **kwargs)
+        made.append(env)
+        return env
+
+    yield make
+    for env in made:
+        env.close()

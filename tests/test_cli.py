@@ -1,0 +1,40 @@
+"""The command line as a user runs it."""
+
+import json
+
+import pytest
+
+from sgbench.cli import main
+
+
+def test_tasks_lists_every_task(capsys):
+    assert main(["tasks"]) == 0
+    out = capsys.readouterr().out
+    for name, env_id in [("pole", "sgbench/Pole-v0"), ("two-wall", "sgbench/TwoWall-v0"),
+                         ("random-chairs", "sgbench/RandomChairs-v0")]:
+        assert name in out and env_id in out
+
+
+def test_render_writes_a_picture(tmp_path, capsys):
+    out = tmp_path / "scene.png"
+    assert main(["render", "--task", "two-wall", "--out", str(out), "--steps", "5", "--camera-size", "64"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_unknown_task_is_a_clear_error(tmp_path, capsys):
+    assert main(["render", "--task", "nope", "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown task 'nope'" in err and "pole" in err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_bench_env_reports_both_tracks(tmp_path, capsys):
+    path = tmp_path / "bench.json"
+    assert main(["bench", "env", "--steps", "500", "--rounds", "1", "--quiet", "--json", str(path)]) == 0
+    rows = json.loads(path.read_text())
+    assert [r["track"] for r in rows] == ["state", "rgb"]
+    for r in rows:
+        assert r["env_steps_per_s"] > 0 and r["bare_steps_per_s"] > 0
+        assert r["ratio"] == pytest.approx(r["env_steps_per_s"] / r["bare_steps_per_s"])
+    assert "bare SAPIEN" in capsys.readouterr().out
