@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+DEFAULT_TEXT_ENCODER = "hashing"
+
 
 def _cmd_tasks(args) -> int:
     from sgbench.sim.registration import maniskill_id
@@ -111,12 +113,136 @@ def _cmd_bench(args) -> int:
     raise SystemExit(f"unknown benchmark {args.what!r}")
 
 
+REGISTRIES = {
+    "tasks": ("sgbench.sim.tasks", "TASKS"),
+    "builders": ("sgbench.builders", "BUILDERS"),
+    "text-encoders": ("sgbench.text", "TEXT_ENCODERS"),
+    "encoders": ("sgbench.encoders", "ENCODERS"),
+    "agents": ("sgbench.agents", "AGENTS"),
+}
+
+
+def _registry(kind: str):
+    import importlib
+
+    module, attr = REGISTRIES[kind]
+    return getattr(importlib.import_module(module), attr)
+
+
+def _cmd_list(args) -> int:
+    entries = _registry(args.kind).entries()
+    width = max([len(e.name) for e in entries] + [4])
+    for e in entries:
+        source = "" if e.source == "builtin" else f"  [{e.source}]"
+        print(f"{e.name.ljust(width)}  {e.description}{source}")
+    return 0
+
+
+def _build_view_graph(args, builder_name: str, options: dict):
+    from sgbench.builders import SceneView, build_graph, make_builder
+    from sgbench.sim.tasks import get_task_spec
+    from sgbench.text import make_text_encoder
+    from sgbench.wrappers import _scan_renderer
+
+    spec = get_task_spec(args.task)
+    if args.chair_config is not None and not 0 <= args.chair_config < len(spec.chair_configs):
+        raise ValueError(f"--chair-config {args.chair_config}: task {spec.name!r} has "
+                         f"{len(spec.chair_configs)} chair configurations")
+    if not 0 <= args.target < len(spec.targets):
+        raise ValueError(f"--target {args.target}: task {spec.name!r} has {len(spec.targets)} targets")
+    chair_config = args.chair_config if args.chair_config is not None else (0 if spec.chair_configs else None)
+    view = SceneView(spec, args.target, chair_config)
+    view.renderer_factory = lambda: _scan_renderer(view)
+    text_encoder = make_text_encoder(args.text_encoder)
+    builder = make_builder(builder_name, **options)
+    return view, build_graph(view, builder, text_encoder, args.text_encoder, seed=args.seed), text_encoder
+
+
+def _cmd_graph(args) -> int:
+    import matplotlib.pyplot as plt
+
+    from sgbench.builders import parse_builder_options
+    from sgbench.viz.graph_plot import graph_figure
+
+    options = parse_builder_options(args.builder_opt)
+    view, graph, _ = _build_view_graph(args, args.builder, options)
+    graphs = {f"builder '{args.builder}'": graph}
+    if args.builder != "ground-truth":
+        _, truth, _ = _build_view_graph(args, "ground-truth", {})
+        graphs = {"ground truth": truth, **graphs}
+    fig = graph_figure(view.spec, view.target_index, view.chair_config, graphs)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    print(f"{args.task} / {args.builder}: {len(graph)} nodes, {len(graph.edges)} edges")
+    for src, rel, dst in graph.relations("on"):
+        print(f"  {src} on {dst}")
+    print(f"wrote {args.out}")
+    if args.ply:
+        if "points" not in graph.extras:
+            raise ValueError(f"--ply: builder {args.builder!r} makes no point cloud (the perception builder does)")
+        from sgbench.builders.perception import write_ply
+
+        write_ply(graph, args.ply)
+        print(f"wrote {args.ply} ({len(graph.extras['points'])} points)")
+    return 0
+
+
+def _cmd_graph_quality(args) -> int:
+    from sgbench.builders import parse_builder_options
+    from sgbench.quality import evaluate_builders, write_quality_table
+    from sgbench.sim.tasks import TASKS
+    from sgbench.text import make_text_encoder
+
+    tasks = TASKS.names() if args.task == "all" else [args.task]
+    if args.builder == "all":
+        builders = [("ground-truth", {}), ("noisy", {}), ("perception", {})]
+    else:
+        builders = [(args.builder, parse_builder_options(args.builder_opt))]
+    seeds = [int(s) for s in args.seeds.split(",")]
+    df = evaluate_builders(tasks, builders, make_text_encoder(args.text_encoder), seeds,
+                           progress=lambda m: print("  " + m, file=sys.stderr))
+    print(df.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    if args.out:
+        for path in write_quality_table(df, Path(args.out)):
+            print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sgbench", description="Scene-graph navigation benchmark (SAPIEN / ManiSkill3).")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("tasks", help="list the registered tasks")
     p.set_defaults(func=_cmd_tasks)
+
+    p = sub.add_parser("list", help="list registered plugins with their one-line descriptions")
+    p.add_argument("kind", choices=sorted(REGISTRIES))
+    p.set_defaults(func=_cmd_list)
+
+    def scene_args(p):
+        p.add_argument("--task", default="two-wall")
+        p.add_argument("--target", type=int, default=0, help="target index")
+        p.add_argument("--chair-config", type=int, default=None)
+        p.add_argument("--seed", type=int, default=0, help="episode seed (noise of stochastic builders)")
+        p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+
+    p = sub.add_parser("graph", help="draw a builder's scene graph over the map, next to the ground truth")
+    scene_args(p)
+    p.add_argument("--builder", default="ground-truth")
+    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--out", default="graph.png")
+    p.add_argument("--ply", default=None, help="also export the fused point cloud (perception builder)")
+    p.set_defaults(func=_cmd_graph)
+
+    p = sub.add_parser("graph-quality", help="score builders against ground truth (the paper's Table I)")
+    p.add_argument("--task", default="pole", help="a task or 'all'")
+    p.add_argument("--builder", default="perception", help="a builder or 'all'")
+    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--seeds", default="0,1,2", help="episode seeds for stochastic builders")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+    p.add_argument("--out", default="leaderboard", help="folder for graph-quality.csv/.md ('' to skip)")
+    p.set_defaults(func=_cmd_graph_quality)
 
     p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")
     p.add_argument("--task", default="pole")
@@ -149,13 +275,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from sgbench.registry import RegistryError
+    from sgbench.registry import PluginError, RegistryError
     from sgbench.sim.episode import StartPoseError
     from sgbench.sim.spec import TaskSpecError
 
     try:
         return args.func(args)
-    except (RegistryError, TaskSpecError, StartPoseError, ValueError) as exc:
+    except (RegistryError, PluginError, TaskSpecError, StartPoseError, ValueError) as exc:
         print(f"sgbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

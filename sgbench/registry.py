@@ -29,6 +29,10 @@ class RegistryError(KeyError):
         return str(self.args[0])
 
 
+class PluginError(ValueError):
+    """A plugin returned something of the wrong shape, type or value, or lacks a method."""
+
+
 @dataclass(frozen=True)
 class Entry(Generic[T]):
     name: str

@@ -14,11 +14,13 @@ Observation tracks (a ``spaces.Dict``; every track keeps its parts separate):
 The observation is produced after the action has been applied: no one-step lag.
 ``info`` reports ``success``, ``collision``, ``time_out``, ``distance_error`` (m),
 ``angle_error`` (rad), ``elapsed_steps``, ``target_index``, ``chair_config`` and
-``command`` (the text).
+``command`` (the text) and ``episode_seed`` (what everything random in the episode,
+graph noise included, is drawn from).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import gymnasium as gym
 import numpy as np
@@ -61,6 +63,8 @@ class NavigationGymEnv(gym.Env):
                                     render_mode="rgb_array" if render_mode else None, **(sim_options or {}))
         self.spec_task = self.sim.spec
         self.text_encoder = make_text_encoder(text_encoder, **(text_encoder_options or {}))
+        self.text_encoder_name = json.dumps({"name": text_encoder, "options": text_encoder_options or {}},
+                                            sort_keys=True)
         commands = sorted({t.command for t in self.spec_task.targets})
         self._command_embedding = dict(zip(commands, self.text_encoder.encode(commands)))
 
@@ -89,8 +93,8 @@ class NavigationGymEnv(gym.Env):
         ``heading_error`` (rad) or ``start_pose`` ([x, y, yaw]).
         """
         super().reset(seed=seed)
-        sim_seed = int(self.np_random.integers(0, 2**31 - 1))
-        self.sim.reset(seed=sim_seed, options=dict(options or {}))
+        self.episode_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self.sim.reset(seed=self.episode_seed, options=dict(options or {}))
         return self._observation(), self._info(self.sim.outcome())
 
     def step(self, action):
@@ -145,6 +149,6 @@ class NavigationGymEnv(gym.Env):
             success=bool(out["success"]), collision=bool(out["collision"]), time_out=bool(out["time_out"]),
             distance_error=float(out["distance_error"]), angle_error=float(out["angle_error"]),
             elapsed_steps=int(self.sim.elapsed_steps[0]), target_index=ep.target_index,
-            chair_config=ep.chair_config, command=self.sim.command,
+            chair_config=ep.chair_config, command=self.sim.command, episode_seed=self.episode_seed,
             start_distance=ep.start.distance, start_heading_error=ep.start.heading_error,
         )

@@ -20,7 +20,7 @@ class HashingTextEncoder:
     embedding, on any machine. Output is L2-normalised float32 of shape (n, dim).
     """
 
-    def __init__(self, dim: int = 64):
+    def __init__(self, dim: int = 128):
         if dim < 2:
             raise ValueError(f"hashing text encoder: dim must be >= 2, got {dim}")
         self.dim = int(dim)

@@ -1,0 +1,81 @@
+"""Gymnasium wrappers that add scene graphs to a task's observation."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sgbench.builders import DEFAULT_CACHE, GraphCache, SceneView, build_graph, make_builder
+from sgbench.graph import SceneGraph
+
+
+class SceneGraphObservation(gym.Wrapper):
+    """Adds the episode's scene graph to each observation, padded to ``max_nodes``.
+
+    New keys: ``graph`` (max_nodes, 6 + D) float32 in the paper's layout (extent, centre,
+    text embedding; map frame, metres) and ``graph_mask`` (max_nodes,) float32, 1 for real
+    nodes. The graph is built once per scene configuration and builder settings (and per
+    episode seed for stochastic builders), cached, and stays fixed during the episode.
+    Graphs with more than ``max_nodes`` nodes keep the most confident ones.
+
+    :param env: a :class:`sgbench.sim.gym_env.NavigationGymEnv` (possibly wrapped).
+    :param builder: registered builder name (``sgbench list builders``) or ``module:attr``.
+    :param builder_options: the builder's options.
+    """
+
+    def __init__(self, env: gym.Env, builder: str = "ground-truth", builder_options: dict | None = None,
+                 max_nodes: int = 32, cache: GraphCache | None = DEFAULT_CACHE):
+        super().__init__(env)
+        base = env.unwrapped
+        self.builder_name = builder
+        self.builder = make_builder(builder, **(builder_options or {}))
+        self.text_encoder = base.text_encoder
+        self.text_encoder_name = base.text_encoder_name
+        self.max_nodes = int(max_nodes)
+        self.cache = cache
+        dim = 6 + self.text_encoder.dim
+        self.observation_space = spaces.Dict({
+            **env.observation_space.spaces,
+            "graph": spaces.Box(-np.inf, np.inf, (self.max_nodes, dim), dtype=np.float32),
+            "graph_mask": spaces.Box(0.0, 1.0, (self.max_nodes,), dtype=np.float32),
+        })
+        self.graph: SceneGraph | None = None
+        self._graph_obs: dict[str, np.ndarray] = {}
+
+    def _view(self, info: dict) -> SceneView:
+        view = SceneView(self.env.unwrapped.spec_task, info["target_index"], info["chair_config"])
+        view.renderer_factory = lambda: _scan_renderer(view)  # built only if the builder asks
+        return view
+
+    def _attach(self, info: dict) -> None:
+        graph = build_graph(self._view(info), self.builder, self.text_encoder, self.text_encoder_name,
+                            seed=info["episode_seed"], cache=self.cache)
+        self.graph = graph
+        tensor = graph.to_tensor(self.text_encoder.dim)
+        if len(tensor) > self.max_nodes:
+            keep = np.argsort([-n.confidence for n in graph.nodes], kind="stable")[: self.max_nodes]
+            tensor = tensor[np.sort(keep)]
+        padded = np.zeros((self.max_nodes, tensor.shape[1]), dtype=np.float32)
+        padded[: len(tensor)] = tensor
+        mask = np.zeros(self.max_nodes, dtype=np.float32)
+        mask[: len(tensor)] = 1.0
+        self._graph_obs = {"graph": padded, "graph_mask": mask}
+
+    def _extend(self, obs: dict) -> dict:
+        return {**obs, "graph": self._graph_obs["graph"].copy(), "graph_mask": self._graph_obs["graph_mask"].copy()}
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._attach(info)
+        return self._extend(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._extend(obs), reward, terminated, truncated, info
+
+
+def _scan_renderer(view: SceneView):
+    from sgbench.builders.perception import default_renderer_factory
+
+    return default_renderer_factory(view)
