@@ -110,6 +110,25 @@ def _cmd_bench(args) -> int:
         if args.json:
             Path(args.json).write_text(json.dumps([r.as_dict() for r in results], indent=2))
         return 0
+    if args.what == "graph":
+        from sgbench.bench.graph import bench_builders, bench_encoders
+        from sgbench.builders import BUILDERS
+        from sgbench.encoders import ENCODERS
+        from sgbench.text import make_text_encoder
+
+        text_encoder = make_text_encoder(args.text_encoder)
+        builders = [b for b in ("ground-truth", "noisy", "perception") if b in BUILDERS]
+        say = (lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else None
+        rows = bench_builders(args.task, builders, text_encoder, progress=say)
+        rows += bench_encoders(args.task, ENCODERS.names(), text_encoder)
+        print(f"sgbench bench graph: task {args.task}, text encoder {args.text_encoder} (dim {text_encoder.dim})")
+        print(f"{'kind':8s} {'name':14s} {'setting':24s} {'time':>11s} {'bare':>11s} {'ratio':>8s}")
+        for r in rows:
+            print(f"{r.kind:8s} {r.name:14s} {r.detail:24s} {r.seconds * 1e3:9.3f}ms {r.bare_seconds * 1e3:9.3f}ms "
+                  f"{r.ratio:8.1f}")
+        if args.json:
+            Path(args.json).write_text(json.dumps([dict(vars(r), ratio=r.ratio) for r in rows], indent=2))
+        return 0
     raise SystemExit(f"unknown benchmark {args.what!r}")
 
 
@@ -262,12 +281,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("bench", help="benchmarks of the hot paths")
-    p.add_argument("what", choices=["env"])
+    p.add_argument("what", choices=["env", "graph"])
     p.add_argument("--task", default="pole")
     p.add_argument("--camera-size", type=int, default=64)
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--json", default=None, help="also write the results as JSON")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph) text encoder")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_bench)
     return parser
