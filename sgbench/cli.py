@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-DEFAULT_TEXT_ENCODER = "hashing"
+from sgbench.text import DEFAULT_TEXT_ENCODER
 
 
 def _cmd_tasks(args) -> int:
@@ -228,6 +228,79 @@ def _cmd_graph_quality(args) -> int:
     return 0
 
 
+def _cmd_episodes(args) -> int:
+    from sgbench.protocol import episode_set_path, generate_episode_set, load_episode_set, write_episode_set
+    from sgbench.sim.tasks import TASKS
+
+    tasks = TASKS.names() if args.task == "all" else [args.task]
+    for task in tasks:
+        fresh = generate_episode_set(task, seed=args.seed)
+        path = Path(args.out) / f"{task}.episodes.json" if args.out else episode_set_path(task)
+        if args.check:
+            committed = load_episode_set(task, path)
+            same = committed.content_hash == fresh.content_hash
+            print(f"{task}: {len(committed)} episodes in {path}: "
+                  f"{'identical to' if same else 'DIFFERENT from'} a fresh generation from seed {fresh.generator_seed}")
+            if not same:
+                return 1
+            continue
+        write_episode_set(fresh, path)
+        levels = ", ".join(f"{lv:g}" for lv in fresh.distance_levels)
+        print(f"{task}: wrote {len(fresh)} episodes (R levels {levels} m; seed {fresh.generator_seed}) to {path}")
+    return 0
+
+
+def _parse_seeds(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(s) for s in text.split(",") if s.strip())
+    except ValueError:
+        raise ValueError(f"--seeds must be comma-separated integers, got {text!r}") from None
+    if not seeds:
+        raise ValueError("--seeds is empty")
+    return seeds
+
+
+def _eval_config(args):
+    from sgbench.builders import parse_builder_options
+    from sgbench.evaluate import EvalConfig
+
+    return EvalConfig(
+        task=args.task, agent=args.agent, builder=args.builder, builder_options=parse_builder_options(args.builder_opt),
+        encoder=args.encoder, encoder_options=parse_builder_options(args.encoder_opt), text_encoder=args.text_encoder,
+        agent_options=parse_builder_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
+        budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
+        backend=args.backend, video=args.video)
+
+
+def _cmd_evaluate(args) -> int:
+    from sgbench.evaluate import evaluate, summarize
+
+    config = _eval_config(args)
+    frame = evaluate(config, progress=not args.quiet)
+    table = summarize(frame)
+    print(f"\n{config.task} / agent {config.agent} / builder {config.builder} / encoder {config.encoder} "
+          f"({config.track} track): {len(frame)} episode records in {Path(config.out) / 'records.sqlite'}")
+    shown = table.copy()
+    for col in shown.columns:
+        if col.startswith("SR") or col in ("collision", "time_out"):
+            shown[col] = shown[col].map(lambda v: f"{100 * v:.1f}" if v == v else "")
+    shown["SPL"] = shown["SPL"].map(lambda v: f"{v:.3f}" if v == v else "")
+    shown["steps"] = shown["steps"].map(lambda v: f"{v:.0f}" if v == v else "")
+    shown["n"] = shown["n"].map(lambda v: f"{v:.0f}" if v == v else "")
+    print(shown.to_string(index=False))
+    print("(percentages; SR_lo/SR_hi: 95% Wilson interval; mean/std: over seeds)")
+    return 0
+
+
+def _cmd_leaderboard(args) -> int:
+    from sgbench.leaderboard import load_records, write_leaderboard
+
+    frame = load_records(args.records)
+    for path in write_leaderboard(frame, args.out):
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sgbench", description="Scene-graph navigation benchmark (SAPIEN / ManiSkill3).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -263,6 +336,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="leaderboard", help="folder for graph-quality.csv/.md ('' to skip)")
     p.set_defaults(func=_cmd_graph_quality)
 
+    p = sub.add_parser("episodes", help="(re)generate a task's frozen episode set from its recorded seed")
+    p.add_argument("--task", default="all", help="a task or 'all'")
+    p.add_argument("--seed", type=int, default=None, help="generator seed (default: the recorded one)")
+    p.add_argument("--out", default=None, help="folder (default: beside the task spec)")
+    p.add_argument("--check", action="store_true", help="only check that the committed set regenerates identically")
+    p.set_defaults(func=_cmd_episodes)
+
+    p = sub.add_parser("evaluate", help="run the standard protocol and record every episode")
+    p.add_argument("--task", required=True)
+    p.add_argument("--agent", required=True, help="sgbench list agents")
+    p.add_argument("--builder", default="ground-truth")
+    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--encoder", default="none")
+    p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+    p.add_argument("--track", default="state", choices=["state", "rgb"])
+    p.add_argument("--seeds", default="0", help="training seeds, e.g. 0,1,2")
+    p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
+    p.add_argument("--checkpoint", default=None, help="test this trained agent instead of training one")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--episodes", type=int, default=None, help="only the first K episodes of the set")
+    p.add_argument("--out", default="runs/eval")
+    p.add_argument("--backend", default="local", choices=["local", "ray"])
+    p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("leaderboard", help="compile records into tables and plots")
+    p.add_argument("records", nargs="*", default=["runs"], help="record databases or folders (default: runs/)")
+    p.add_argument("--out", default="leaderboard")
+    p.set_defaults(func=_cmd_leaderboard)
+
     p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")
     p.add_argument("--task", default="pole")
     p.add_argument("--out", default="scene.png")
@@ -297,11 +403,13 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from sgbench.registry import PluginError, RegistryError
     from sgbench.sim.episode import StartPoseError
+    from sgbench.protocol import ProtocolError
     from sgbench.sim.spec import TaskSpecError
 
     try:
         return args.func(args)
-    except (RegistryError, PluginError, TaskSpecError, StartPoseError, ValueError) as exc:
+    except (RegistryError, PluginError, TaskSpecError, StartPoseError, ProtocolError, ValueError,
+            FileNotFoundError) as exc:
         print(f"sgbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -12,8 +12,8 @@ def make_env():
 
     made = []
 
-    def make(task="pole", track="state", **kwargs):
-        env = NavigationGymEnv(task=task, track=track, **kwargs)
+    def make(task="pole", track="state", text_encoder="hashing", **kwargs):
+        env = NavigationGymEnv(task=task, track=track, text_encoder=text_encoder, **kwargs)
         made.append(env)
         return env
 

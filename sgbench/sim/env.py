@@ -211,6 +211,13 @@ class SceneGraphNavEnv(BaseEnv):
         data = self._get_obs_sensor_data()["camera"]
         return {k: v[0].cpu().numpy() for k, v in data.items()}
 
+    def camera_rgb(self) -> np.ndarray:
+        """Render the forward camera's colour image now, in any obs mode: (H, W, 3) uint8."""
+        self.scene.update_render(update_sensors=True, update_human_render_cameras=False)
+        camera = self._sensors["camera"]
+        camera.capture()
+        return camera.get_obs(rgb=True, depth=False, position=False, segmentation=False)["rgb"][0].cpu().numpy()
+
     def _refresh_state(self) -> None:
         """Read the base's pose and velocity once per control step (everything else reuses them)."""
         self.pose, self.velocity = self.base_state()

@@ -29,7 +29,7 @@ from gymnasium import spaces
 from sgbench.sim.env import SceneGraphNavEnv
 from sgbench.sim.objects import SceneObject
 from sgbench.sim.robot import MAX_FORWARD_SPEED, MAX_YAW_RATE
-from sgbench.text import make_text_encoder
+from sgbench.text import DEFAULT_TEXT_ENCODER, make_text_encoder
 
 TRACKS = ("state", "rgb")
 _MS_OBS_MODE = {"state": "none", "rgb": "rgb"}
@@ -51,7 +51,7 @@ class NavigationGymEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 15}
 
     def __init__(self, task: str = "pole", track: str = "state", camera_size: int | tuple[int, int] = 64,
-                 text_encoder: str = "hashing", text_encoder_options: dict | None = None,
+                 text_encoder: str = DEFAULT_TEXT_ENCODER, text_encoder_options: dict | None = None,
                  render_mode: str | None = None, sim_options: dict | None = None):
         if track not in TRACKS:
             raise ValueError(f"unknown track {track!r}; valid tracks: {', '.join(TRACKS)}")

@@ -11,6 +11,9 @@ from sgbench.registry import Registry
 
 TEXT_ENCODERS: Registry = Registry("text encoder", group="sgbench.text_encoders")
 
+DEFAULT_TEXT_ENCODER = "minilm"
+"""The real all-MiniLM-L6-v2 sentence model, shipped inside a PyPI package (offline)."""
+
 
 def register_text_encoder(name: str, **kwargs):
     return TEXT_ENCODERS.register(name, **kwargs)
@@ -21,4 +24,6 @@ def make_text_encoder(name: str, **options):
     return TEXT_ENCODERS.get(name)(**options)
 
 
-from sgbench.text import hashing  # noqa: E402,F401  (registers the built-ins)
+# Register the built-ins. minilm and clip import torch / sentence-transformers / open_clip
+# only when a model is loaded, so this import stays fast.
+from sgbench.text import clip, hashing, minilm  # noqa: E402,F401

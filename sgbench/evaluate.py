@@ -1,0 +1,307 @@
+"""``sgbench evaluate``: run the protocol's episode set and stream records to SQLite.
+
+For each seed: train the agent under the task's standard budget (trainable agents
+without ``--checkpoint``), then play every episode of the frozen set and commit one
+record per episode. Runs resume: episodes already recorded for the same run id are
+skipped. Episodes are independent and seeded by their ids, so any number of workers
+(processes, or Ray tasks with ``--backend ray``) gives the same records.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from sgbench.protocol import Episode, ProtocolError, load_episode_set, spl
+from sgbench.records import EpisodeRecord, RecordStore, RunInfo
+from sgbench.text import DEFAULT_TEXT_ENCODER
+
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What ``sgbench evaluate`` was asked to do (see ``sgbench evaluate --help``)."""
+
+    task: str
+    agent: str
+    builder: str = "ground-truth"
+    builder_options: dict = field(default_factory=dict)
+    encoder: str = "none"
+    encoder_options: dict = field(default_factory=dict)
+    text_encoder: str = DEFAULT_TEXT_ENCODER
+    agent_options: dict = field(default_factory=dict)
+    track: str = "state"
+    seeds: tuple[int, ...] = (0,)
+    budget: int | None = None
+    checkpoint: str | None = None
+    workers: int = 1
+    episodes: int | None = None
+    out: str = "runs/eval"
+    backend: str = "local"
+    video: int = 0
+
+
+def code_version() -> str:
+    """The git commit of the code (with ``+dirty`` for uncommitted changes), else the package version."""
+    import sgbench
+
+    root = Path(__file__).resolve().parents[1]
+    try:
+        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return f"{sgbench.__version__}+{rev}{'.dirty' if dirty else ''}"
+    except (OSError, subprocess.SubprocessError):
+        return sgbench.__version__
+
+
+def _agent_class(name: str):
+    from sgbench.agents import AGENTS
+
+    return AGENTS.get(name)
+
+
+def check_config(config: EvalConfig):
+    """Validate every name and option before anything is written; returns the agent class."""
+    from sgbench.builders import make_builder
+    from sgbench.encoders import make_encoder
+    from sgbench.sim.gym_env import TRACKS
+    from sgbench.sim.tasks import get_task_spec
+    from sgbench.text import make_text_encoder
+
+    get_task_spec(config.task)
+    if config.track not in TRACKS:
+        raise ValueError(f"unknown track {config.track!r}; valid tracks: {', '.join(TRACKS)}")
+    if config.backend not in BACKENDS:
+        raise ValueError(f"unknown backend {config.backend!r}; valid backends: {', '.join(BACKENDS)}")
+    if config.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {config.workers}")
+    agent_cls = _agent_class(config.agent)
+    text = make_text_encoder(config.text_encoder)
+    make_builder(config.builder, **config.builder_options)
+    make_encoder(config.encoder, text.dim, **config.encoder_options)
+    if config.checkpoint is not None:
+        if not getattr(agent_cls, "trainable", False):
+            raise ValueError(f"agent {config.agent!r} is not trainable: it takes no --checkpoint")
+        agent_cls.check_checkpoint(config.checkpoint, config)
+    return agent_cls
+
+
+def standard_budget(task: str, agent: str) -> int:
+    """The task's standard training budget (environment steps) for ``agent`` from ``baselines/``; 0 if untrained."""
+    cls = _agent_class(agent)
+    if not getattr(cls, "trainable", False):
+        return 0
+    return int(cls.standard_budget(task))
+
+
+def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_hash: str,
+             checkpoint: str | None) -> RunInfo:
+    cls = _agent_class(config.agent)
+    uses_graph = getattr(cls, "uses_graph", False)
+    std = standard_budget(config.task, config.agent)
+    return RunInfo(
+        task=config.task, task_spec_hash=task_spec_hash, episode_set_hash=episode_set_hash, track=config.track,
+        builder=config.builder if uses_graph else "-", builder_options=config.builder_options if uses_graph else {},
+        encoder=config.encoder if uses_graph else "-", encoder_options=config.encoder_options if uses_graph else {},
+        text_encoder=config.text_encoder, agent=config.agent, agent_options=config.agent_options, seed=seed,
+        budget=std if config.budget is None else int(config.budget), standard_budget=std,
+        checkpoint=checkpoint, code_version=code_version())
+
+
+# ---------------------------------------------------------------------------- episodes
+class EpisodeRunner:
+    """Plays episodes for one run inside one process (or Ray task)."""
+
+    def __init__(self, config: EvalConfig, seed: int, checkpoint: str | None):
+        from sgbench.planning.grid import planner_for
+        from sgbench.sim.gym_env import NavigationGymEnv
+        from sgbench.wrappers import SceneGraphObservation
+
+        cls = _agent_class(config.agent)
+        env = NavigationGymEnv(task=config.task, track=config.track, text_encoder=config.text_encoder)
+        if getattr(cls, "uses_graph", False):
+            env = SceneGraphObservation(env, builder=config.builder, builder_options=config.builder_options)
+        self.env = env
+        kwargs = dict(config.agent_options, seed=seed)
+        if checkpoint is not None:
+            kwargs["checkpoint"] = checkpoint
+        if getattr(cls, "uses_graph", False):
+            kwargs.update(encoder=config.encoder, encoder_options=config.encoder_options)
+        self.agent = cls(env, **kwargs)
+        self.spec = env.unwrapped.spec_task
+        self._planner_for = planner_for
+
+    def run(self, episode: Episode, on_step: Callable | None = None) -> EpisodeRecord:
+        t0 = time.perf_counter()
+        obs, info = self.env.reset(seed=episode.seed, options=episode.reset_options)
+        self.agent.reset(obs, info)
+        planner = self._planner_for(self.spec, episode.chair_config)
+        shortest = float(planner.shortest_length(np.asarray(episode.start_pose[:2]), episode.target_index))
+        last = np.asarray(obs["pose"][:2], dtype=np.float64)
+        length, steps = 0.0, 0
+        if on_step:
+            on_step(self.env, obs, info)
+        while True:
+            obs, _, terminated, truncated, info = self.env.step(self.agent.act(obs, info))
+            steps += 1
+            here = np.asarray(obs["pose"][:2], dtype=np.float64)
+            length += float(np.linalg.norm(here - last))
+            last = here
+            if on_step:
+                on_step(self.env, obs, info)
+            if terminated or truncated:
+                break
+        return EpisodeRecord(
+            episode_id=episode.id, target_index=episode.target_index, chair_config=episode.chair_config,
+            start_distance=episode.distance, heading_error=episode.heading_error, success=bool(info["success"]),
+            collision=bool(info["collision"]), time_out=bool(info["time_out"]),
+            spl=spl(bool(info["success"]), shortest, length), shortest_path=shortest, path_length=length,
+            final_distance_error=float(info["distance_error"]), final_angle_error=float(info["angle_error"]),
+            steps=steps, wall_time=time.perf_counter() - t0)
+
+    def close(self) -> None:
+        self.env.close()
+
+
+_RUNNER: EpisodeRunner | None = None
+
+
+def _worker_init(config: EvalConfig, seed: int, checkpoint: str | None) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    global _RUNNER
+    _RUNNER = EpisodeRunner(config, seed, checkpoint)
+
+
+def _worker_run(episode: Episode) -> EpisodeRecord:
+    return _RUNNER.run(episode)
+
+
+def _iter_local(config, seed, checkpoint, todo):
+    if config.workers == 1:
+        _worker_init(config, seed, checkpoint)
+        try:
+            for ep in todo:
+                yield _worker_run(ep)
+        finally:
+            _RUNNER.close()
+        return
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(config.workers, initializer=_worker_init, initargs=(config, seed, checkpoint)) as pool:
+        yield from pool.imap_unordered(_worker_run, todo, chunksize=1)
+
+
+def _iter_ray(config, seed, checkpoint, todo):
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--backend ray needs Ray: pip install 'sgbench[ray]'") from None
+    if not ray.is_initialized():
+        ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
+
+    @ray.remote(num_cpus=1)
+    class RayRunner:
+        def __init__(self):
+            _worker_init(config, seed, checkpoint)
+
+        def run(self, episodes):
+            return [_worker_run(ep) for ep in episodes]
+
+    actors = [RayRunner.remote() for _ in range(config.workers)]
+    shards = [todo[i::config.workers * 4] for i in range(config.workers * 4)]
+    pending = {actors[i % len(actors)].run.remote(s): i for i, s in enumerate(shards) if s}
+    while pending:
+        done, _ = ray.wait(list(pending), num_returns=1)
+        pending.pop(done[0])
+        yield from ray.get(done[0])
+    for a in actors:
+        ray.kill(a)
+
+
+# ---------------------------------------------------------------------------- the job
+def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], None] = print):
+    """Run the protocol; returns the per-episode records of this evaluation as a DataFrame."""
+    from tqdm import tqdm
+
+    from sgbench.sim.tasks import get_task_spec
+
+    agent_cls = check_config(config)
+    spec = get_task_spec(config.task)
+    episode_set = load_episode_set(spec.name)
+    episodes = list(episode_set.episodes[: config.episodes] if config.episodes else episode_set.episodes)
+    out = Path(config.out)
+    store = RecordStore(out / "records.sqlite")  # raises before writing on a foreign protocol version
+    run_ids = []
+    try:
+        for seed in config.seeds:
+            checkpoint = config.checkpoint
+            if checkpoint is None and getattr(agent_cls, "trainable", False):
+                budget = config.budget if config.budget is not None else standard_budget(spec.name, config.agent)
+                log(f"training {config.agent} on {spec.name} (seed {seed}, budget {budget} steps)")
+                checkpoint = agent_cls.train(config, seed=seed, budget=budget, out_dir=out / "checkpoints")
+            run = run_info(config, seed, episode_set.content_hash, spec.content_hash, checkpoint)
+            store.ensure_run(run)
+            run_ids.append(run.run_id)
+            done = store.done_episode_ids(run.run_id)
+            todo = [ep for ep in episodes if ep.id not in done]
+            frame = store.episodes_frame([run.run_id])
+            successes, finished = int(frame["success"].sum()), len(frame)
+            bar = tqdm(total=len(episodes), initial=len(done), desc=f"{spec.name} {config.agent} seed {seed}",
+                       unit="ep", disable=not progress, dynamic_ncols=True)
+            iterator = _iter_ray if config.backend == "ray" else _iter_local
+            for record in iterator(config, seed, checkpoint, todo):
+                if store.add(run.run_id, record):
+                    finished += 1
+                    successes += int(record.success)
+                bar.update(1)
+                bar.set_postfix_str(f"SR {successes / max(finished, 1):.3f}")
+            bar.close()
+        if config.video:
+            from sgbench.video import record_videos
+
+            for path in record_videos(config, episodes[: config.video], out / "videos"):
+                log(f"wrote {path}")
+        return store.episodes_frame(run_ids)
+    finally:
+        store.close()
+
+
+def summarize(frame, levels=None):
+    """Per-seed and mean +- spread summary of one configuration's records.
+
+    Returns a DataFrame with rows per seed plus ``mean`` and ``std`` rows; columns: ``n``,
+    ``SR``, ``SR_lo``/``SR_hi`` (95% Wilson), ``SR@<level>`` per start distance, ``SPL``,
+    ``collision``, ``time_out``, ``steps``.
+    """
+    import pandas as pd
+
+    from sgbench.protocol import wilson_interval
+
+    rows = []
+    for seed, g in frame.groupby("seed"):
+        k, n = int(g["success"].sum()), len(g)
+        lo, hi = wilson_interval(k, n)
+        row = dict(seed=str(seed), n=n, SR=k / n, SR_lo=lo, SR_hi=hi)
+        for level, gl in g.groupby("start_distance"):
+            row[f"SR@{level:g}"] = gl["success"].mean()
+        row.update(SPL=g["spl"].mean(), collision=g["collision"].mean(), time_out=g["time_out"].mean(),
+                   steps=g["steps"].mean())
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    numeric = table.drop(columns=["seed"])
+    mean = dict(numeric.mean(), seed="mean")
+    std = dict(numeric.std(ddof=1) if len(table) > 1 else numeric.mean() * math.nan, seed="std")
+    return pd.concat([table, pd.DataFrame([mean, std])], ignore_index=True)

@@ -1,0 +1,176 @@
+"""``sgbench leaderboard``: tables and plots compiled from per-episode records.
+
+One table per (protocol version, track, task): rows are agent x builder x encoder
+configurations, columns SR at 2.0 / 2.4 / 3.0 m (the paper's columns), SR overall with its
+95% Wilson interval (pooled over the seeds' episodes), the spread of SR over seeds, SPL,
+collision and time-out rates, the number of seeds and the training budget. Rows whose
+budget differs from the task's standard budget are marked. Versions and tracks are never
+mixed in one table. Everything is written atomically (temporary file, then rename).
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import sqlite3
+from pathlib import Path
+
+import pandas as pd
+
+from sgbench.protocol import wilson_interval
+
+PAPER_LEVELS = (2.0, 2.4, 3.0)
+
+
+def load_records(paths: list[str | Path]) -> pd.DataFrame:
+    """All episode records (joined with their runs) of the given databases or folders."""
+    files: list[Path] = []
+    for p in paths:
+        p = Path(p)
+        if p.is_dir():
+            files += [Path(f) for f in sorted(glob.glob(str(p / "**" / "records.sqlite"), recursive=True))]
+        elif p.exists():
+            files.append(p)
+        else:
+            raise FileNotFoundError(f"{p}: no such records database or folder")
+    frames = []
+    for f in files:
+        with sqlite3.connect(f) as conn:
+            df = pd.read_sql_query("SELECT * FROM episodes JOIN runs USING (run_id)", conn)
+        df["source"] = str(f)
+        frames.append(df)
+    if not frames:
+        return pd.DataFrame()
+    frame = pd.concat(frames, ignore_index=True)
+    # the same run found in two databases must not count twice
+    return frame.drop_duplicates(subset=["run_id", "episode_id"])
+
+
+def _row(g: pd.DataFrame) -> dict:
+    k, n = int(g["success"].sum()), len(g)
+    lo, hi = wilson_interval(k, n)
+    per_seed = g.groupby("seed")["success"].mean()
+    first = g.iloc[0]
+    budget, std = int(first["budget"]), int(first["standard_budget"])
+    row = dict(agent=first["agent"], builder=first["builder"], encoder=first["encoder"])
+    for level in PAPER_LEVELS:
+        sel = g[(g["start_distance"] - level).abs() < 1e-6]
+        row[f"SR@{level:g}"] = sel["success"].mean() if len(sel) else float("nan")
+    row.update(SR=k / n, SR_lo=lo, SR_hi=hi, SR_seed_std=per_seed.std(ddof=1) if len(per_seed) > 1 else 0.0,
+               SPL=g["spl"].mean(), collisions=g["collision"].mean(), time_outs=g["time_out"].mean(),
+               seeds=int(g["seed"].nunique()), episodes=n, budget=budget, standard_budget=std,
+               nonstandard_budget=budget != std)
+    return row
+
+
+def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.DataFrame]:
+    """{(protocol version, track, task): table}, each sorted by SR."""
+    tables = {}
+    if frame.empty:
+        return tables
+    for (version, track, task), g in frame.groupby(["protocol_version", "track", "task"]):
+        rows = [_row(c) for _, c in g.groupby("config_hash")]
+        tables[(str(version), str(track), str(task))] = (
+            pd.DataFrame(rows).sort_values(["SR", "SPL"], ascending=False).reset_index(drop=True))
+    return tables
+
+
+def success_by_distance(g: pd.DataFrame) -> pd.DataFrame:
+    out = []
+    for level, gl in g.groupby("start_distance"):
+        k, n = int(gl["success"].sum()), len(gl)
+        lo, hi = wilson_interval(k, n)
+        out.append(dict(distance=level, SR=k / n, lo=lo, hi=hi, n=n))
+    return pd.DataFrame(out)
+
+
+def plot_success_vs_distance(g: pd.DataFrame, title: str, path: Path) -> Path:
+    """SR against the initial distance error, one line per configuration, 95% Wilson bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for _, c in g.groupby("config_hash"):
+        first = c.iloc[0]
+        curve = success_by_distance(c)
+        label = f"{first['agent']} / {first['builder']} / {first['encoder']}"
+        line, = ax.plot(curve["distance"], curve["SR"], marker="o", label=label)
+        ax.fill_between(curve["distance"], curve["lo"], curve["hi"], color=line.get_color(), alpha=0.15)
+    for level in PAPER_LEVELS:
+        ax.axvline(level, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel("initial distance error R (m)")
+    ax.set_ylabel("success rate (95% Wilson interval)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+    plt.close(fig)
+    return path
+
+
+def _atomic(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def _fmt(v, pct=True):
+    if isinstance(v, float) and v != v:
+        return ""
+    return f"{100 * v:.1f}" if pct else f"{v:.3f}"
+
+
+def markdown_table(table: pd.DataFrame) -> str:
+    header = ["agent", "builder", "encoder", "SR@2.0", "SR@2.4", "SR@3.0", "SR (95% CI)", "seed std",
+              "SPL", "collisions", "time-outs", "seeds", "budget"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for _, r in table.iterrows():
+        budget = f"{r['budget']:,}" + (" †" if r["nonstandard_budget"] else "")
+        lines.append("| " + " | ".join([
+            r["agent"], r["builder"], r["encoder"], _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
+            f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", _fmt(r["SR_seed_std"]),
+            _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]), str(r["seeds"]), budget]) + " |")
+    return "\n".join(lines)
+
+
+def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
+    """Write per-table Markdown, CSV and PNG, the records summary and ``README.md``."""
+    out = Path(out_dir)
+    written: list[Path] = []
+    sections = []
+    tables = leaderboard_tables(frame)
+    for (version, track, task), table in sorted(tables.items()):
+        stem = f"{task}-{track}-v{version}"
+        csv = out / f"{stem}.csv"
+        _atomic(csv, lambda tmp: table.to_csv(tmp, index=False))
+        md_text = markdown_table(table)
+        md = out / f"{stem}.md"
+        _atomic(md, lambda tmp: Path(tmp).write_text(md_text + "\n"))
+        g = frame[(frame["protocol_version"].astype(str) == version) & (frame["track"] == track) & (frame["task"] == task)]
+        png = plot_success_vs_distance(g, f"{task} ({track} track, protocol v{version})", out / f"{stem}.png")
+        written += [md, csv, png]
+        sections.append(f"## {task} ({track} track, protocol v{version})\n\n{md_text}\n\n![{stem}]({stem}.png)\n")
+    if not frame.empty:
+        summary = frame.groupby(["protocol_version", "track", "task", "agent", "builder", "encoder", "seed",
+                                 "budget", "config_hash", "run_id"]).agg(
+            episodes=("success", "size"), SR=("success", "mean"), SPL=("spl", "mean"),
+            collisions=("collision", "mean"), time_outs=("time_out", "mean"), steps=("steps", "mean")).reset_index()
+        path = out / "records-summary.csv"
+        _atomic(path, lambda tmp: summary.to_csv(tmp, index=False))
+        written.append(path)
+    intro = ("# sgbench leaderboard\n\nSuccess rates (%) on the frozen episode sets of the standard protocol "
+             "(`sgbench evaluate`), compiled by `sgbench leaderboard` from the per-episode records. "
+             "SR@R is the success rate of the episodes starting R m from the target (the paper's columns); "
+             "the 95% interval is Wilson's, pooled over the seeds' episodes; 'seed std' is the spread of SR "
+             "over training seeds; † marks a training budget other than the task's standard one.\n")
+    readme = out / "README.md"
+    extra = out / "NOTES.md"
+    notes = f"\n{extra.read_text()}" if extra.exists() else ""
+    body = intro + "\n" + ("\n".join(sections) if sections else "No records yet.\n") + notes
+    _atomic(readme, lambda tmp: Path(tmp).write_text(body))
+    written.append(readme)
+    return written

@@ -1,0 +1,175 @@
+"""The standard success-rate protocol: frozen episode sets, metrics and their version.
+
+An **episode set** is committed data beside the task spec (``tasks/<task>.episodes.json``)
+and regenerable from its recorded generator seed (``sgbench episodes --task T``). Every
+episode fixes the target placement, the chair configuration, the start distance R (m),
+the heading error phi (rad) and the admissible start pose (x, y, yaw; map frame), and has
+an id. Everything random inside an episode (the noisy builder's detections, a random
+agent's actions) is drawn from a generator seeded by :func:`episode_seed` of that id, so a
+result never depends on the number of workers or their order.
+
+Design: the start distances are the levels ``DISTANCE_LEVELS`` (m): the paper reports
+success at 2.0, 2.4 and 3.0 m. The issue asked for 0.5 m at the low end, but no
+admissible pose exists there in these scenes (every bowl sits 0.5 m behind its table's
+front edge and the robot's footprint radius is 0.34 m, so its centre stays >= 0.84 m from
+a bowl in front of a table); the lowest level is 1.0 m. Target placements and chair
+configurations are balanced: every level holds every (target, configuration) pair equally
+often, and heading errors are stratified over [0, pi] within each level.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sgbench.sim.episode import StartPoseError, sample_start_pose
+from sgbench.sim.robot import ROBOT_RADIUS
+from sgbench.sim.spec import TaskSpec
+from sgbench.sim.tasks import TASKS_DIR, get_task_spec
+
+PROTOCOL_VERSION = "1"
+"""Bumped whenever episode sets, success rules or metrics change: records of different
+versions are never compared."""
+
+DISTANCE_LEVELS = (1.0, 1.5, 2.0, 2.4, 2.7, 3.0)
+"""Start distances R (m) of the episode sets."""
+MIN_EPISODES = 300
+GENERATOR_SEEDS = {"pole": 20250301, "two-wall": 20250302, "random-chairs": 20250303}
+"""The recorded seeds the shipped episode sets were generated from."""
+
+
+class ProtocolError(ValueError):
+    """An episode set, record store or run that does not match the protocol."""
+
+
+def episode_seed(episode_id: str) -> int:
+    """The seed (0 <= s < 2**31) of everything random in episode ``episode_id``."""
+    return int.from_bytes(hashlib.sha256(episode_id.encode()).digest()[:4], "little") & 0x7FFFFFFF
+
+
+@dataclass(frozen=True)
+class Episode:
+    id: str
+    seed: int
+    target_index: int
+    chair_config: int | None
+    distance: float
+    heading_error: float
+    start_pose: tuple[float, float, float]
+
+    @property
+    def reset_options(self) -> dict:
+        return dict(target_index=self.target_index, chair_config=self.chair_config, start_pose=list(self.start_pose))
+
+
+@dataclass(frozen=True)
+class EpisodeSet:
+    task: str
+    protocol_version: str
+    task_spec_hash: str
+    generator_seed: int
+    distance_levels: tuple[float, ...]
+    episodes: tuple[Episode, ...]
+
+    def __len__(self) -> int:
+        return len(self.episodes)
+
+    @property
+    def content_hash(self) -> str:
+        return hashlib.sha256(_dumps(self).encode()).hexdigest()[:16]
+
+
+def _dumps(episode_set: EpisodeSet) -> str:
+    data = asdict(episode_set)
+    data["episodes"] = [asdict(e) for e in episode_set.episodes]
+    return json.dumps(data, indent=1, sort_keys=True)
+
+
+def generate_episode_set(task: str, seed: int | None = None, levels=DISTANCE_LEVELS,
+                         min_episodes: int = MIN_EPISODES) -> EpisodeSet:
+    """Generate a task's episode set from ``seed`` (default: its recorded seed)."""
+    spec: TaskSpec = get_task_spec(task)
+    seed = GENERATOR_SEEDS.get(spec.name, 0) if seed is None else seed
+    configs = list(range(len(spec.chair_configs))) if spec.chair_configs else [None]
+    pairs = [(t, c) for t in range(len(spec.targets)) for c in configs]
+    repeats = math.ceil(min_episodes / (len(levels) * len(pairs)))
+    order = np.random.default_rng(seed)
+    episodes = []
+    for level in levels:
+        cells = [p for p in pairs for _ in range(repeats)]
+        strata = order.permutation(len(cells))  # which heading stratum each cell gets
+        for k, (target_index, chair_config) in enumerate(cells):
+            eid = f"{spec.name}-{len(episodes):04d}"
+            s = episode_seed(f"{spec.name}/{eid}/{seed}")
+            rng = np.random.RandomState(s)
+            phi = float((strata[k] + rng.uniform()) / len(cells) * math.pi)
+            plan = spec.floor_plan(chair_config)
+            try:
+                start = sample_start_pose(plan, spec.targets[target_index].position[:2], level, phi, rng,
+                                          ROBOT_RADIUS, spec.episode.max_start_tries)
+            except StartPoseError as exc:
+                raise ProtocolError(f"task {spec.name!r}: distance level {level} m is not admissible for target "
+                                    f"{target_index} (chair configuration {chair_config}): {exc}") from None
+            episodes.append(Episode(eid, episode_seed(eid), target_index, chair_config, float(level), phi,
+                                    (round(start.x, 6), round(start.y, 6), round(start.yaw, 6))))
+    return EpisodeSet(spec.name, PROTOCOL_VERSION, spec.content_hash, seed, tuple(levels), tuple(episodes))
+
+
+def episode_set_path(task: str) -> Path:
+    return TASKS_DIR / f"{task}.episodes.json"
+
+
+def write_episode_set(episode_set: EpisodeSet, path: Path | None = None) -> Path:
+    """Write atomically (temporary file, then rename)."""
+    path = Path(path) if path else episode_set_path(episode_set.task)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(_dumps(episode_set) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def load_episode_set(task: str, path: Path | None = None) -> EpisodeSet:
+    """Load and check a task's committed episode set against the protocol and the spec."""
+    spec = get_task_spec(task)
+    path = Path(path) if path else episode_set_path(spec.name)
+    if not path.exists():
+        raise ProtocolError(f"{path}: no episode set for task {spec.name!r}; make one with "
+                            f"`sgbench episodes --task {spec.name}`")
+    data = json.loads(path.read_text())
+    if data.get("protocol_version") != PROTOCOL_VERSION:
+        raise ProtocolError(f"{path}: episode set of protocol version {data.get('protocol_version')!r}, "
+                            f"this sgbench speaks {PROTOCOL_VERSION!r}")
+    if data.get("task_spec_hash") != spec.content_hash:
+        raise ProtocolError(f"{path}: made for another version of the task spec (hash {data.get('task_spec_hash')}, "
+                            f"spec now {spec.content_hash}); regenerate it with `sgbench episodes --task {spec.name}` "
+                            f"and bump PROTOCOL_VERSION")
+    episodes = tuple(Episode(**{**e, "start_pose": tuple(e["start_pose"])}) for e in data["episodes"])
+    return EpisodeSet(data["task"], data["protocol_version"], data["task_spec_hash"], data["generator_seed"],
+                      tuple(data["distance_levels"]), episodes)
+
+
+# ---------------------------------------------------------------------------- metrics
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95% Wilson score interval of a success rate."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def spl(success: bool, shortest: float, taken: float) -> float:
+    """Success weighted by path length (Anderson et al., 2018): S * l / max(p, l)."""
+    if not success:
+        return 0.0
+    if shortest <= 0:
+        return 1.0
+    return shortest / max(taken, shortest)

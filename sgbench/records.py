@@ -1,0 +1,194 @@
+"""Durable per-episode records: an embedded SQLite database in WAL mode.
+
+One database per output folder (``<out>/records.sqlite``). A *run* is one trained agent
+(one configuration and seed) on one task; its id is the hash of everything that defines
+it, so running the same command again continues the same run. Each episode's record is
+committed on its own: a run killed at any moment (even ``kill -9``) loses at most the
+episodes in flight, and its primary key (run, episode) makes counting one twice
+impossible.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from sgbench.protocol import PROTOCOL_VERSION, ProtocolError
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    run_id TEXT PRIMARY KEY,
+    protocol_version TEXT NOT NULL,
+    task TEXT NOT NULL,
+    task_spec_hash TEXT NOT NULL,
+    episode_set_hash TEXT NOT NULL,
+    track TEXT NOT NULL,
+    builder TEXT NOT NULL,
+    builder_options TEXT NOT NULL,
+    encoder TEXT NOT NULL,
+    encoder_options TEXT NOT NULL,
+    text_encoder TEXT NOT NULL,
+    agent TEXT NOT NULL,
+    agent_options TEXT NOT NULL,
+    config_hash TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    budget INTEGER NOT NULL,
+    standard_budget INTEGER NOT NULL,
+    checkpoint TEXT,
+    code_version TEXT NOT NULL,
+    created_at REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS episodes (
+    run_id TEXT NOT NULL REFERENCES runs(run_id),
+    episode_id TEXT NOT NULL,
+    target_index INTEGER NOT NULL,
+    chair_config INTEGER,
+    start_distance REAL NOT NULL,
+    heading_error REAL NOT NULL,
+    success INTEGER NOT NULL,
+    collision INTEGER NOT NULL,
+    time_out INTEGER NOT NULL,
+    spl REAL NOT NULL,
+    shortest_path REAL NOT NULL,
+    path_length REAL NOT NULL,
+    final_distance_error REAL NOT NULL,
+    final_angle_error REAL NOT NULL,
+    steps INTEGER NOT NULL,
+    wall_time REAL NOT NULL,
+    recorded_at REAL NOT NULL,
+    PRIMARY KEY (run_id, episode_id)
+);
+"""
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """Everything that defines a run (and so its id)."""
+
+    task: str
+    task_spec_hash: str
+    episode_set_hash: str
+    track: str
+    builder: str
+    builder_options: dict
+    encoder: str
+    encoder_options: dict
+    text_encoder: str
+    agent: str
+    agent_options: dict
+    seed: int
+    budget: int
+    standard_budget: int
+    checkpoint: str | None
+    code_version: str
+    protocol_version: str = PROTOCOL_VERSION
+
+    @property
+    def config(self) -> dict:
+        """The configuration without the seed: what 'the same method' means across seeds."""
+        d = asdict(self)
+        for k in ("seed", "checkpoint", "code_version"):
+            d.pop(k)
+        return d
+
+    @property
+    def config_hash(self) -> str:
+        import hashlib
+
+        return hashlib.sha256(json.dumps(self.config, sort_keys=True).encode()).hexdigest()[:16]
+
+    @property
+    def run_id(self) -> str:
+        return f"{self.task}-{self.agent}-{self.config_hash}-s{self.seed}"
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    episode_id: str
+    target_index: int
+    chair_config: int | None
+    start_distance: float
+    heading_error: float
+    success: bool
+    collision: bool
+    time_out: bool
+    spl: float
+    shortest_path: float
+    path_length: float
+    final_distance_error: float
+    final_angle_error: float
+    steps: int
+    wall_time: float
+    extra: dict = field(default_factory=dict, compare=False)
+
+
+class RecordStore:
+    """The records of one output folder."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        exists = self.path.exists()
+        self.conn = sqlite3.connect(self.path, timeout=60.0)
+        if exists:
+            self._check_version()
+        self.conn.execute("PRAGMA journal_mode=WAL")
+        self.conn.execute("PRAGMA synchronous=NORMAL")
+        with self.conn:
+            self.conn.executescript(SCHEMA)
+            self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
+
+    def _check_version(self) -> None:
+        try:
+            row = self.conn.execute("SELECT value FROM meta WHERE key='protocol_version'").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise ProtocolError(f"{self.path}: not a sgbench record database ({exc})") from None
+        if row is not None and row[0] != PROTOCOL_VERSION:
+            raise ProtocolError(f"{self.path}: records of protocol version {row[0]!r}; this sgbench writes version "
+                                f"{PROTOCOL_VERSION!r}. Use another --out folder; nothing was written.")
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def ensure_run(self, run: RunInfo) -> None:
+        values = asdict(run)
+        values.update(run_id=run.run_id, config_hash=run.config_hash, created_at=time.time())
+        for k in ("builder_options", "encoder_options", "agent_options"):
+            values[k] = json.dumps(values[k], sort_keys=True)
+        cols = ", ".join(values)
+        marks = ", ".join(f":{k}" for k in values)
+        with self.conn:
+            self.conn.execute(f"INSERT OR IGNORE INTO runs ({cols}) VALUES ({marks})", values)
+
+    def done_episode_ids(self, run_id: str) -> set[str]:
+        return {r[0] for r in self.conn.execute("SELECT episode_id FROM episodes WHERE run_id=?", (run_id,))}
+
+    def add(self, run_id: str, record: EpisodeRecord) -> bool:
+        """Commit one episode's record; False if it was already there."""
+        values = asdict(record)
+        values.pop("extra")
+        values.update(run_id=run_id, recorded_at=time.time())
+        for k in ("success", "collision", "time_out"):
+            values[k] = int(values[k])
+        cols = ", ".join(values)
+        marks = ", ".join(f":{k}" for k in values)
+        with self.conn:
+            cur = self.conn.execute(f"INSERT OR IGNORE INTO episodes ({cols}) VALUES ({marks})", values)
+        return cur.rowcount == 1
+
+    def episodes_frame(self, run_ids: list[str] | None = None):
+        import pandas as pd
+
+        query = ("SELECT * FROM episodes JOIN runs USING (run_id)"
+                 + (f" WHERE run_id IN ({','.join('?' * len(run_ids))})" if run_ids else ""))
+        return pd.read_sql_query(query, self.conn, params=run_ids or None)
