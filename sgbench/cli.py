@@ -129,6 +129,21 @@ def _cmd_bench(args) -> int:
         if args.json:
             Path(args.json).write_text(json.dumps([dict(vars(r), ratio=r.ratio) for r in rows], indent=2))
         return 0
+    if args.what == "eval":
+        from sgbench.bench.eval import bench_eval
+        from sgbench.evaluate import EvalConfig
+
+        config = EvalConfig(task=args.task, agent=args.agent, builder=args.builder, encoder=args.encoder,
+                            text_encoder=args.text_encoder, track=args.track, checkpoint=args.checkpoint)
+        r = bench_eval(config, episodes=args.episodes)
+        print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track), {r['episodes']} episodes, "
+              f"{r['steps']} steps in {r['wall_s']:.1f} s: {r['episodes_per_s']:.2f} episodes/s, "
+              f"{r['steps_per_s']:.0f} steps/s")
+        for part, share in r["share"].items():
+            print(f"  {part:11s} {100 * share:5.1f}%")
+        if args.json:
+            Path(args.json).write_text(json.dumps(r, indent=2))
+        return 0
     raise SystemExit(f"unknown benchmark {args.what!r}")
 
 
@@ -387,13 +402,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("bench", help="benchmarks of the hot paths")
-    p.add_argument("what", choices=["env", "graph"])
+    p.add_argument("what", choices=["env", "graph", "eval"])
     p.add_argument("--task", default="pole")
     p.add_argument("--camera-size", type=int, default=64)
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--json", default=None, help="also write the results as JSON")
-    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph) text encoder")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph, eval) text encoder")
+    p.add_argument("--agent", default="oracle", help="(eval) agent")
+    p.add_argument("--builder", default="ground-truth", help="(eval) graph builder")
+    p.add_argument("--encoder", default="none", help="(eval) graph encoder")
+    p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) track")
+    p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
+    p.add_argument("--episodes", type=int, default=20, help="(eval) episodes to play")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_bench)
     return parser

@@ -166,4 +166,4 @@ def build_graph(view: SceneView, builder, text_encoder, text_encoder_name: str =
     return graph
 
 
-from sgbench.builders import ground_truth, noisy  # noqa: E402,F401  (register the built-ins)
+from sgbench.builders import ground_truth, noisy, perception  # noqa: E402,F401  (register the built-ins)

@@ -1,0 +1,55 @@
+"""``sgbench bench eval``: episodes/s of the protocol and where the time goes.
+
+Plays the first K episodes of a task's set in one process, timing each part of the loop
+by wrapping the callables that do it: simulation (``SceneGraphNavEnv.advance``: physics
+and collision checks), rendering (the camera, rgb track), graph building and padding
+(``SceneGraphObservation._attach``, once per episode), the policy (``agent.act``,
+including a graph encoder that runs inside it), planning (the grid planner's shortest
+path for SPL) and the rest (resets, observation assembly, bookkeeping).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import replace
+
+from sgbench.evaluate import EpisodeRunner, EvalConfig, check_config
+from sgbench.protocol import load_episode_set
+
+
+def _timed(fn, bucket: str, totals: dict):
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            totals[bucket] += time.perf_counter() - t0
+    return wrapper
+
+
+def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
+    check_config(config)
+    episode_set = load_episode_set(config.task)
+    runner = EpisodeRunner(replace(config, workers=1), config.seeds[0], config.checkpoint)
+    totals: dict[str, float] = defaultdict(float)
+    sim = runner.env.unwrapped.sim
+    sim.advance = _timed(sim.advance, "simulation", totals)
+    sim.camera_images = _timed(sim.camera_images, "rendering", totals)
+    if hasattr(runner.env, "_attach"):
+        runner.env._attach = _timed(runner.env._attach, "graph", totals)
+    runner.agent.act = _timed(runner.agent.act, "policy", totals)
+    runner._planner_for = _timed(runner._planner_for, "planning", totals)
+    steps = 0
+    t0 = time.perf_counter()
+    try:
+        for episode in episode_set.episodes[:episodes]:
+            steps += runner.run(episode).steps
+    finally:
+        wall = time.perf_counter() - t0
+        runner.close()
+    parts = {k: totals.get(k, 0.0) for k in ("simulation", "rendering", "graph", "policy", "planning")}
+    parts["other"] = max(0.0, wall - sum(parts.values()))
+    return dict(task=config.task, agent=config.agent, track=config.track, episodes=episodes, steps=steps,
+                wall_s=wall, episodes_per_s=episodes / wall, steps_per_s=steps / wall,
+                share={k: v / wall for k, v in parts.items()})
