@@ -293,7 +293,8 @@ def _cmd_evaluate(args) -> int:
     config = _eval_config(args)
     frame = evaluate(config, progress=not args.quiet)
     table = summarize(frame)
-    print(f"\n{config.task} / agent {config.agent} / builder {config.builder} / encoder {config.encoder} "
+    first = frame.iloc[0]
+    print(f"\n{config.task} / agent {config.agent} / builder {first['builder']} / encoder {first['encoder']} "
           f"({config.track} track): {len(frame)} episode records in {Path(config.out) / 'records.sqlite'}")
     shown = table.copy()
     for col in shown.columns:

@@ -19,7 +19,8 @@ class GreedyAgent:
     task, not a baseline.
     """
 
-    def __init__(self, env, stop_distance: float = 1.0, turn_gain: float = 2.0, cruise_speed: float = 0.6):
+    def __init__(self, env, seed: int = 0, stop_distance: float = 1.0, turn_gain: float = 2.0,
+                 cruise_speed: float = 0.6):
         self.env = env.unwrapped
         self.stop_distance = stop_distance
         self.turn_gain = turn_gain
