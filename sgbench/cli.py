@@ -84,15 +84,24 @@ def _cmd_render(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from sgbench.sim.tasks import TASKS
+    """The main job: the standard protocol on one task for the reference agents, then the leaderboard."""
+    from sgbench.evaluate import EvalConfig, evaluate
+    from sgbench.leaderboard import leaderboard_tables, load_records, markdown_table, write_leaderboard
 
     out = Path(args.out)
-    print("sgbench demo: one episode of the greedy scripted agent on each task (seed "
-          f"{args.seed}); pictures in {out}/")
-    for task in TASKS.names():
-        path = out / f"{task}.png"
-        info = _render(task, path, args.seed, None, args.camera_size, {})
-        print(f"  {task:14s} {_outcome_text(info)}  -> {path}")
+    print(f"sgbench demo: the standard protocol on task {args.task!r} for agents {', '.join(args.agents)} "
+          f"({args.workers} workers); records in {out}/, leaderboard in {out / 'leaderboard'}/")
+    for agent in args.agents:
+        evaluate(EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
+                            episodes=args.episodes), progress=not args.quiet)
+    frame = load_records([out])
+    write_leaderboard(frame, out / "leaderboard")
+    for (version, track, task), table in sorted(leaderboard_tables(frame).items()):
+        print(f"\n{task} ({track} track, protocol v{version}): success rates in %\n")
+        print(markdown_table(table))
+    if args.picture:
+        info = _render(args.task, out / f"{args.task}.png", 0, None, 256, {})
+        print(f"\nscene picture (greedy agent, {_outcome_text(info)}): {out / f'{args.task}.png'}")
     return 0
 
 
@@ -396,10 +405,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--distance", type=float, default=None, help="start distance R in metres")
     p.set_defaults(func=_cmd_render)
 
-    p = sub.add_parser("demo", help="render each task and run one episode of a scripted agent")
+    p = sub.add_parser("demo", help="the main job: evaluate the reference agents on a task, print the leaderboard")
+    p.add_argument("--task", default="pole")
+    p.add_argument("--agents", nargs="+", default=["oracle", "random"])
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--episodes", type=int, default=None, help="only the first K episodes of the set")
     p.add_argument("--out", default="out/demo")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--camera-size", type=int, default=256)
+    p.add_argument("--picture", action="store_true", help="also render the task with a scripted episode")
+    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("bench", help="benchmarks of the hot paths")

@@ -145,7 +145,8 @@ class EpisodeRunner:
         t0 = time.perf_counter()
         obs, info = self.env.reset(seed=episode.seed, options=episode.reset_options)
         self.agent.reset(obs, info)
-        planner = self._planner_for(self.spec, episode.chair_config)
+        # SPL's shortest path: to the success region itself (radius = success distance)
+        planner = self._planner_for(self.spec, episode.chair_config, goal_margin=0.0)
         shortest = float(planner.shortest_length(np.asarray(episode.start_pose[:2]), episode.target_index))
         last = np.asarray(obs["pose"][:2], dtype=np.float64)
         length, steps = 0.0, 0
