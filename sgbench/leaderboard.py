@@ -56,7 +56,7 @@ def _row(g: pd.DataFrame) -> dict:
     for level in PAPER_LEVELS:
         sel = g[(g["start_distance"] - level).abs() < 1e-6]
         row[f"SR@{level:g}"] = sel["success"].mean() if len(sel) else float("nan")
-    row.update(SR=k / n, SR_lo=lo, SR_hi=hi, SR_seed_std=per_seed.std(ddof=1) if len(per_seed) > 1 else 0.0,
+    row.update(SR=k / n, SR_lo=lo, SR_hi=hi, SR_seed_std=per_seed.std(ddof=1) if len(per_seed) > 1 else float("nan"),
                SPL=g["spl"].mean(), collisions=g["collision"].mean(), time_outs=g["time_out"].mean(),
                seeds=int(g["seed"].nunique()), episodes=n, budget=budget, standard_budget=std,
                nonstandard_budget=budget != std)
