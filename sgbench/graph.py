@@ -96,16 +96,24 @@ def spatial_edges(nodes: list[Node], near_distance: float = NEAR_DISTANCE,
     within ``near_distance`` metres; symmetric, listed once with source < target)."""
     edges: list[Edge] = []
     on_pairs = set()
-    for i, a in enumerate(nodes):
-        for j, b in enumerate(nodes):
-            if i != j and abs(a.bottom - b.top) <= on_tolerance and _inside_footprint(a.center[:2], b) \
-                    and a.extent[0] * a.extent[1] <= b.extent[0] * b.extent[1]:
-                edges.append(Edge(i, j, "on"))
-                on_pairs.add(frozenset((i, j)))
-    for i in range(len(nodes)):
-        for j in range(i + 1, len(nodes)):
-            if frozenset((i, j)) not in on_pairs and _footprint_gap(nodes[i], nodes[j]) <= near_distance:
-                edges.append(Edge(i, j, "near"))
+    if not nodes:
+        return edges
+    bottoms = np.array([n.bottom for n in nodes])
+    tops = np.array([n.top for n in nodes])
+    areas = np.array([n.extent[0] * n.extent[1] for n in nodes])
+    for i, j in zip(*np.nonzero(np.abs(bottoms[:, None] - tops[None, :]) <= on_tolerance)):
+        if i != j and areas[i] <= areas[j] and _inside_footprint(nodes[i].center[:2], nodes[j]):
+            edges.append(Edge(int(i), int(j), "on"))
+            on_pairs.add(frozenset((int(i), int(j))))
+    # bounding circles first: only pairs whose circles come within near_distance need the exact gap
+    centres = np.array([n.center[:2] for n in nodes])
+    radii = np.array([float(np.hypot(*n.extent[:2])) / 2 for n in nodes])
+    dist = np.linalg.norm(centres[:, None] - centres[None, :], axis=-1)
+    candidates = dist - radii[:, None] - radii[None, :] <= near_distance
+    for i, j in zip(*np.nonzero(np.triu(candidates, k=1))):
+        i, j = int(i), int(j)
+        if frozenset((i, j)) not in on_pairs and _footprint_gap(nodes[i], nodes[j]) <= near_distance:
+            edges.append(Edge(i, j, "near"))
     return edges
 
 
