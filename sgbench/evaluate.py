@@ -141,13 +141,16 @@ class EpisodeRunner:
         self.spec = env.unwrapped.spec_task
         self._planner_for = planner_for
 
+    def shortest_path(self, episode: Episode) -> float:
+        """SPL's shortest path (m): the grid planner's, from the start to the success region (radius 1.1 m)."""
+        planner = self._planner_for(self.spec, episode.chair_config, goal_margin=0.0)
+        return float(planner.shortest_length(np.asarray(episode.start_pose[:2]), episode.target_index))
+
     def run(self, episode: Episode, on_step: Callable | None = None) -> EpisodeRecord:
         t0 = time.perf_counter()
         obs, info = self.env.reset(seed=episode.seed, options=episode.reset_options)
         self.agent.reset(obs, info)
-        # SPL's shortest path: to the success region itself (radius = success distance)
-        planner = self._planner_for(self.spec, episode.chair_config, goal_margin=0.0)
-        shortest = float(planner.shortest_length(np.asarray(episode.start_pose[:2]), episode.target_index))
+        shortest = self.shortest_path(episode)
         last = np.asarray(obs["pose"][:2], dtype=np.float64)
         length, steps = 0.0, 0
         if on_step:

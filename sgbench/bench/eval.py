@@ -5,7 +5,8 @@ by wrapping the callables that do it: simulation (``SceneGraphNavEnv.advance``: 
 and collision checks), rendering (the camera, rgb track), graph building and padding
 (``SceneGraphObservation._attach``, once per episode), the policy (``agent.act``,
 including a graph encoder that runs inside it), planning (the grid planner's shortest
-path for SPL) and the rest (resets, observation assembly, bookkeeping).
+path for SPL), resets (which include the graph once per episode) and the rest
+(observation assembly, bookkeeping).
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
     if hasattr(runner.env, "_attach"):
         runner.env._attach = _timed(runner.env._attach, "graph", totals)
     runner.agent.act = _timed(runner.agent.act, "policy", totals)
-    runner._planner_for = _timed(runner._planner_for, "planning", totals)
+    runner.shortest_path = _timed(runner.shortest_path, "planning", totals)
+    runner.env.reset = _timed(runner.env.reset, "reset", totals)
     steps = 0
     t0 = time.perf_counter()
     try:
@@ -48,7 +50,8 @@ def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
     finally:
         wall = time.perf_counter() - t0
         runner.close()
-    parts = {k: totals.get(k, 0.0) for k in ("simulation", "rendering", "graph", "policy", "planning")}
+    parts = {k: totals.get(k, 0.0) for k in ("simulation", "rendering", "graph", "policy", "planning", "reset")}
+    parts["reset"] = max(0.0, parts["reset"] - parts["graph"])  # the graph is built inside the wrapper's reset
     parts["other"] = max(0.0, wall - sum(parts.values()))
     return dict(task=config.task, agent=config.agent, track=config.track, episodes=episodes, steps=steps,
                 wall_s=wall, episodes_per_s=episodes / wall, steps_per_s=steps / wall,
