@@ -3,7 +3,7 @@
 VENV ?= .venv
 export SGBENCH_VENV := $(abspath $(VENV))
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test test-clip bench clean
 
 setup:
 	bash scripts/setup.sh
@@ -13,6 +13,10 @@ demo: setup
 
 test: setup
 	$(VENV)/bin/python -m pytest -q
+
+# optional: the clip encoder against the real open_clip, in its own 5.6 GB environment
+test-clip:
+	bash scripts/test-clip.sh
 
 bench: setup
 	$(VENV)/bin/sgbench bench env
