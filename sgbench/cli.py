@@ -326,6 +326,22 @@ def _cmd_leaderboard(args) -> int:
     return 0
 
 
+def _cmd_train(args) -> int:
+    from sgbench.builders import parse_builder_options
+    from sgbench.train import TrainSettings, run_training
+
+    if args.agent != "sac-cirl":
+        raise ValueError(f"sgbench train trains sac-cirl only, got --agent {args.agent!r}")
+    settings = TrainSettings(
+        task=args.task, builder=args.builder, builder_options=parse_builder_options(args.builder_opt),
+        encoder=args.encoder, encoder_options=parse_builder_options(args.encoder_opt), text_encoder=args.text_encoder,
+        track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=not args.no_curriculum,
+        imitation=not args.no_imitation, imitation_share=args.imitation_share)
+    path = run_training(settings, progress=not args.quiet)
+    print(f"checkpoint: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sgbench", description="Scene-graph navigation benchmark (SAPIEN / ManiSkill3).")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -388,6 +404,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("train", help="train sac-cirl (curriculum + imitation); rerun the same command to resume")
+    p.add_argument("--task", required=True)
+    p.add_argument("--agent", default="sac-cirl")
+    p.add_argument("--builder", default="ground-truth")
+    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--encoder", default="scene")
+    p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+    p.add_argument("--track", default="state", choices=["state", "rgb"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--budget", type=int, default=None, help="environment steps (default: baselines/sac-cirl.toml)")
+    p.add_argument("--out", default="runs/train")
+    p.add_argument("--no-curriculum", action="store_true", help="the task's own start distribution")
+    p.add_argument("--no-imitation", action="store_true", help="no control-module demonstrations")
+    p.add_argument("--imitation-share", type=float, default=None, help="share of demonstration episodes (0.3)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("leaderboard", help="compile records into tables and plots")
     p.add_argument("records", nargs="*", default=["runs"], help="record databases or folders (default: runs/)")

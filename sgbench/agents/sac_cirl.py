@@ -1,0 +1,94 @@
+"""SGN-CIRL: SAC over scene-graph features, trained with the curriculum and imitation episodes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sgbench.agents import register_agent
+
+TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share")
+"""``agent_options`` keys that only training reads (``--agent-opt curriculum=false``)."""
+
+
+def _settings(config, seed: int, budget: int | None, out_dir):
+    from sgbench.train import TrainSettings
+
+    options = dict(config.agent_options or {})
+    unknown = set(options) - set(TRAIN_OPTIONS)
+    if unknown:
+        raise ValueError(f"sac-cirl: unknown agent options {sorted(unknown)}; valid: {list(TRAIN_OPTIONS)}")
+    return TrainSettings(task=config.task, builder=config.builder, builder_options=dict(config.builder_options),
+                         encoder=config.encoder, encoder_options=dict(config.encoder_options),
+                         text_encoder=config.text_encoder, track=config.track, seed=int(seed), budget=budget,
+                         out=str(out_dir), curriculum=bool(options.get("curriculum", True)),
+                         imitation=bool(options.get("imitation", True)),
+                         imitation_share=options.get("imitation_share"))
+
+
+@register_agent("sac-cirl")
+class SacCirlAgent:
+    """SGN-CIRL (the paper's method): SAC on scene-graph features with the (R, phi) curriculum and imitation.
+
+    SAC over [velocity, pose, command, graph encoder output], trained with the paper's
+    curriculum and 30% control-module (oracle) demonstrations in the replay buffer.
+
+    Acting is the deterministic ``model.predict`` of a checkpoint written by
+    :func:`sgbench.train.run_training` (``sgbench train``); the checkpoint's JSON sidecar
+    names the task, track, builder, encoder and text encoder it was trained for.
+
+    :param env: the env, wrapped in :class:`sgbench.wrappers.SceneGraphObservation`.
+    :param checkpoint: the ``.zip`` to load (required).
+    :param encoder: graph encoder (must match the checkpoint's).
+    :param encoder_options: its options.
+    """
+
+    uses_graph = True
+    trainable = True
+
+    def __init__(self, env, seed: int = 0, checkpoint: str | None = None, encoder: str = "scene",
+                 encoder_options: dict | None = None, **train_options):
+        from sgbench.train import CirlSAC, read_sidecar
+
+        if checkpoint is None:
+            raise ValueError("sac-cirl needs a checkpoint (train one with `sgbench train`)")
+        unknown = set(train_options) - set(TRAIN_OPTIONS)
+        if unknown:
+            raise ValueError(f"sac-cirl: unknown agent options {sorted(unknown)}")
+        meta = read_sidecar(checkpoint)
+        if meta.get("encoder") != encoder or meta.get("encoder_options", {}) != dict(encoder_options or {}):
+            raise ValueError(f"checkpoint {checkpoint} was trained for encoder {meta.get('encoder')!r} "
+                             f"{meta.get('encoder_options')}, not {encoder!r} {encoder_options or {}}")
+        self.meta = meta
+        self.model = CirlSAC.load(checkpoint, device="cpu")
+        want, got = self.model.observation_space, env.observation_space
+        for key, space in want.spaces.items():
+            if key not in got.spaces or got[key].shape != space.shape:
+                raise ValueError(f"checkpoint {checkpoint}: observation {key!r} has shape "
+                                 f"{got[key].shape if key in got.spaces else None} here, {space.shape} in training")
+
+    @classmethod
+    def standard_budget(cls, task: str) -> int:
+        from sgbench.train import standard_budget
+
+        return standard_budget(task)
+
+    @classmethod
+    def train(cls, config, seed: int, budget: int, out_dir) -> str:
+        from sgbench.train import run_training
+
+        return run_training(_settings(config, seed, budget, out_dir))
+
+    @classmethod
+    def check_checkpoint(cls, path, config) -> None:
+        from sgbench.train import check_identity, read_sidecar
+
+        meta = read_sidecar(path)
+        check_identity(meta, _settings(config, 0, None, ".").identity(), f"checkpoint {path}")
+
+    def reset(self, obs, info) -> None:
+        pass
+
+    def act(self, obs, info) -> np.ndarray:
+        keys = self.model.observation_space.spaces
+        action, _ = self.model.predict({k: obs[k] for k in keys}, deterministic=True)
+        return np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)

@@ -1,0 +1,192 @@
+"""The SGN-CIRL curriculum: start distance R and heading error phi grow with the success rate.
+
+The paper's rule (Section III): the difficulty is the pair (R, phi). When the success
+rate over the last ``window`` (30) non-imitation episodes exceeds ``threshold`` (85%)
+and phi is below its maximum, phi += ``phi_step``; with phi at its maximum, phi resets
+to 0 and R += ``r_step`` (up to ``r_max``; at (r_max, phi_max) the level stays).
+
+Choices of this implementation (recorded in ``baselines/sac-cirl.toml``):
+
+- time-outs (and collisions) count as failures: the authors' code lost time-outs from
+  the window, a bug;
+- demonstration (imitation) episodes never enter the window;
+- the window is emptied on every level change (``clear_on_change``), so each level is
+  judged on ``window`` episodes played at that level; with ``clear_on_change=False`` the
+  window rolls on across levels (the other literal reading of the rule);
+- R starts at 1.25 m, just outside the 1.1 m success distance (the authors' base start
+  distance was 1.2 m), and grows by 0.25 m to 3.0 m; phi grows from 0 to pi by pi/6.
+
+:class:`CurriculumWrapper` is the Gymnasium side: it passes ``start_distance`` and
+``heading_error`` in the reset options, seeds each reset from (seed, episode index) so
+runs resume exactly, records each finished episode and reports the level in ``info``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass
+
+import gymnasium as gym
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CurriculumConfig:
+    r_start: float = 1.25
+    r_step: float = 0.25
+    r_max: float = 3.0
+    phi_start: float = 0.0
+    phi_step: float = math.pi / 6
+    phi_max: float = math.pi
+    window: int = 30
+    threshold: float = 0.85
+    clear_on_change: bool = True
+
+    @classmethod
+    def from_dict(cls, data: dict | None) -> "CurriculumConfig":
+        data = dict(data or {})
+        for key in ("phi_start", "phi_step", "phi_max"):  # "<key>_deg": the same in degrees
+            if f"{key}_deg" in data:
+                data[key] = math.radians(float(data.pop(f"{key}_deg")))
+        unknown = set(data) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"unknown curriculum options {sorted(unknown)}; valid: {sorted(cls.__dataclass_fields__)}")
+        return cls(**data)
+
+
+class Curriculum:
+    """The level (R, phi) and the success window; ``state_dict``/``load_state_dict`` for resume."""
+
+    def __init__(self, config: CurriculumConfig | None = None):
+        self.config = config or CurriculumConfig()
+        c = self.config
+        if c.r_step <= 0 or c.phi_step <= 0 or c.window <= 0:
+            raise ValueError("curriculum steps and window must be positive")
+        self.r_levels = int(math.floor((c.r_max - c.r_start) / c.r_step + 1e-6))
+        self.phi_levels = int(math.floor((c.phi_max - c.phi_start) / c.phi_step + 1e-6))
+        self.r_index = 0
+        self.phi_index = 0
+        self.results: deque[bool] = deque(maxlen=c.window)
+        self.changes = 0
+
+    # ------------------------------------------------------------------ level
+    @property
+    def distance(self) -> float:
+        return min(self.config.r_start + self.r_index * self.config.r_step, self.config.r_max)
+
+    @property
+    def heading_error(self) -> float:
+        return min(self.config.phi_start + self.phi_index * self.config.phi_step, self.config.phi_max)
+
+    @property
+    def level(self) -> tuple[float, float]:
+        return self.distance, self.heading_error
+
+    @property
+    def level_index(self) -> int:
+        """A single increasing number: r_index * (phi levels + 1) + phi_index."""
+        return self.r_index * (self.phi_levels + 1) + self.phi_index
+
+    @property
+    def at_max(self) -> bool:
+        return self.r_index >= self.r_levels and self.phi_index >= self.phi_levels
+
+    @property
+    def success_rate(self) -> float:
+        return sum(self.results) / len(self.results) if self.results else 0.0
+
+    # ------------------------------------------------------------------ the rule
+    def record(self, success: bool, demo: bool = False) -> bool:
+        """Count one finished episode (time-outs and collisions are ``success=False``).
+
+        Demonstration episodes are ignored. Returns True when the level changed.
+        """
+        if demo:
+            return False
+        self.results.append(bool(success))
+        if len(self.results) < self.config.window or self.success_rate <= self.config.threshold:
+            return False
+        if self.phi_index < self.phi_levels:
+            self.phi_index += 1
+        elif self.r_index < self.r_levels:
+            self.phi_index = 0
+            self.r_index += 1
+        else:
+            return False  # the hardest level: stay
+        self.changes += 1
+        if self.config.clear_on_change:
+            self.results.clear()
+        return True
+
+    # ------------------------------------------------------------------ resume
+    def state_dict(self) -> dict:
+        return dict(config=asdict(self.config), r_index=self.r_index, phi_index=self.phi_index,
+                    results=[bool(r) for r in self.results], changes=self.changes)
+
+    def load_state_dict(self, state: dict) -> None:
+        if CurriculumConfig(**state["config"]) != self.config:
+            raise ValueError(f"curriculum state was saved with {state['config']}, this run uses {asdict(self.config)}")
+        self.r_index, self.phi_index = int(state["r_index"]), int(state["phi_index"])
+        self.results = deque((bool(r) for r in state["results"]), maxlen=self.config.window)
+        self.changes = int(state.get("changes", 0))
+
+
+class CurriculumWrapper(gym.Wrapper):
+    """Resets at the curriculum's (R, phi); records episodes; adds episode statistics to ``info``.
+
+    Every reset is seeded with ``(seed, episode index)`` (so a resumed run continues the
+    same episode stream). At the end of an episode ``info`` gets ``episode_index``,
+    ``episode_return``, ``episode_length``, ``level_R``, ``level_phi`` (the level it was
+    played at) and ``demo`` (from an inner :class:`sgbench.train.ImitationWrapper`).
+
+    :param curriculum: the level keeper, or ``None`` for no curriculum (the task's own
+        start distribution; the level columns then read NaN).
+    :param seed: the run's seed.
+    """
+
+    def __init__(self, env: gym.Env, curriculum: Curriculum | None, seed: int = 0, episode_index: int = 0):
+        super().__init__(env)
+        self.curriculum = curriculum
+        self.seed = int(seed)
+        self.episode_index = int(episode_index)
+        self._return, self._length, self._level = 0.0, 0, (math.nan, math.nan)
+        self.last_episode: dict | None = None
+
+    def _episode_seed(self) -> int:
+        return int(np.random.SeedSequence([self.seed, self.episode_index]).generate_state(1)[0] & 0x7FFFFFFF)
+
+    def reset(self, *, seed=None, options=None):
+        from sgbench.sim.episode import StartPoseError
+
+        options = dict(options or {})
+        self._return, self._length = 0.0, 0
+        if self.curriculum is None:
+            self._level = (math.nan, math.nan)
+            return self.env.reset(seed=self._episode_seed(), options=options)
+        distance, heading = self.curriculum.level
+        while True:  # an infeasible R for this scene: fall back to shorter ones
+            try:
+                obs, info = self.env.reset(seed=self._episode_seed(),
+                                           options=dict(options, start_distance=distance, heading_error=heading))
+                break
+            except StartPoseError:
+                if distance - self.curriculum.config.r_step < self.curriculum.config.r_start - 1e-9:
+                    raise
+                distance -= self.curriculum.config.r_step
+        self._level = (distance, heading)
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._return += float(reward)
+        self._length += 1
+        if terminated or truncated:
+            demo = bool(info.get("demo", False))
+            info = dict(info, episode_index=self.episode_index, episode_return=self._return,
+                        episode_length=self._length, level_R=self._level[0], level_phi=self._level[1], demo=demo)
+            if self.curriculum is not None:
+                info["level_changed"] = self.curriculum.record(bool(info["success"]), demo=demo)
+            self.last_episode = info
+            self.episode_index += 1
+        return obs, reward, terminated, truncated, info

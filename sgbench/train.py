@@ -1,0 +1,573 @@
+"""``sgbench train``: SGN-CIRL training (SAC + curriculum + imitation) with resumable checkpoints.
+
+The pieces:
+
+- :class:`ImitationWrapper`: a share of episodes (``imitation_share``, 30% in the paper,
+  drawn from each episode's seed) is driven by the control module (the oracle: grid
+  Dijkstra path + Pure Pursuit); ``info`` carries ``demo`` and the ``executed_action``;
+- :class:`SceneGraphReplayBuffer`: SB3's DictReplayBuffer with an ``is_demo`` flag per
+  transition and the graph keys stored once per distinct graph (a pool), which keeps the
+  buffer small although every observation carries a (max_nodes, 6 + D) graph;
+- :class:`CirlSAC`: SAC that stores the executed (expert) action of demonstration steps;
+- :func:`run_training`: env stack, tqdm bar, per-episode CSV, plots, TensorBoard when
+  installed, periodic checkpoints (model, replay buffer, curriculum, RNG, counters) and
+  resume: running the same command again continues from the last checkpoint.
+
+Output folder (``out_dir/<task>-<builder>-<encoder>-<track>-seed<S>/``): ``model.zip`` +
+``model.json`` (the final checkpoint and its sidecar), ``resume/`` (the last periodic
+checkpoint), ``episodes.csv``, ``curriculum.png``, ``success.png``, ``sb3/`` (SB3's
+progress CSV, and TensorBoard events when tensorboard is installed).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import pickle
+import random
+import time
+import tomllib
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3 import SAC
+from stable_baselines3.common.buffers import DictReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+
+from sgbench.curriculum import Curriculum, CurriculumConfig, CurriculumWrapper
+from sgbench.text import DEFAULT_TEXT_ENCODER
+
+BASELINE_FILE = Path(__file__).resolve().parents[1] / "baselines" / "sac-cirl.toml"
+CHECKPOINT_VERSION = 1
+POOLED_KEYS = ("graph", "graph_mask", "command")
+CSV_COLUMNS = ("episode", "steps", "length", "level_R", "level_phi", "demo", "success", "collision", "time_out",
+               "return")
+
+
+def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
+    """The parsed ``baselines/sac-cirl.toml``: ``hyper``, ``curriculum`` and ``budgets`` tables."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"sac-cirl baseline file {path} is missing")
+    with path.open("rb") as f:
+        data = tomllib.load(f)
+    for table in ("hyper", "curriculum", "budgets"):
+        data.setdefault(table, {})
+    return data
+
+
+# ---------------------------------------------------------------------------- imitation
+class ImitationWrapper(gym.Wrapper):
+    """Drives a seeded share of episodes with the control module instead of the policy.
+
+    Whether an episode is a demonstration is drawn from (run seed, episode seed), so a
+    resumed run makes the same choices. In a demonstration episode the action given to
+    :meth:`step` is ignored; the expert's is executed and returned as
+    ``info["executed_action"]``. Every ``info`` carries ``demo``.
+
+    :param share: probability that an episode is a demonstration (0 disables).
+    :param expert_options: options of :class:`sgbench.agents.oracle.OracleAgent`.
+    """
+
+    def __init__(self, env: gym.Env, share: float = 0.3, seed: int = 0, expert_options: dict | None = None):
+        super().__init__(env)
+        from sgbench.agents.oracle import OracleAgent
+
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"imitation_share must be in [0, 1], got {share}")
+        self.share = float(share)
+        self.seed = int(seed)
+        self.expert = OracleAgent(env, **(expert_options or {}))
+        self.demo = False
+        self._obs = self._info = None
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        draw = np.random.default_rng([self.seed, int(info.get("episode_seed", 0)), 0x1A1]).random()
+        self.demo = self.share > 0 and draw < self.share
+        if self.demo:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                self.expert.reset(obs, info)
+            if self.expert.path is None:  # no plan: let the policy play this one
+                self.demo = False
+        self._obs, self._info = obs, info
+        return obs, dict(info, demo=self.demo)
+
+    def step(self, action):
+        if self.demo:
+            action = np.asarray(self.expert.act(self._obs, self._info), dtype=np.float32)
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._obs, self._info = obs, info
+        info = dict(info, demo=self.demo)
+        if self.demo:
+            info["executed_action"] = np.asarray(action, dtype=np.float32).copy()
+        return obs, reward, terminated, truncated, info
+
+
+# ---------------------------------------------------------------------------- replay buffer
+class SceneGraphReplayBuffer(DictReplayBuffer):
+    """DictReplayBuffer with ``is_demo`` and pooled graph keys (stored once per distinct graph)."""
+
+    def __init__(self, buffer_size, observation_space, action_space, device="auto", n_envs=1,
+                 optimize_memory_usage=False, handle_timeout_termination=True):
+        self.pooled = tuple(k for k in POOLED_KEYS if k in observation_space.spaces)
+        small = spaces.Dict({k: s for k, s in observation_space.spaces.items() if k not in self.pooled})
+        super().__init__(buffer_size, small, action_space, device=device, n_envs=n_envs,
+                         optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
+        self.full_observation_space = observation_space
+        self.is_demo = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self.graph_ids = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
+        self.next_graph_ids = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
+        self._pool = {k: np.zeros((0, *observation_space[k].shape), dtype=np.float32) for k in self.pooled}
+        self._pool_size = 0
+        self._pool_index: dict[bytes, int] = {}
+        self._last_id = -1
+        self.trim_padding = True
+
+    # the pool ---------------------------------------------------------
+    def _pool_id(self, values: dict[str, np.ndarray]) -> int:
+        if not self.pooled:
+            return 0
+        if self._last_id >= 0 and all(np.array_equal(values[k], self._pool[k][self._last_id]) for k in self.pooled):
+            return self._last_id
+        digest = hashlib.blake2b(b"".join(np.ascontiguousarray(values[k], dtype=np.float32).tobytes()
+                                          for k in self.pooled), digest_size=16).digest()
+        gid = self._pool_index.get(digest)
+        if gid is None:
+            if self._pool_size == len(self._pool[self.pooled[0]]):
+                self._grow()
+            gid = self._pool_size
+            for k in self.pooled:
+                self._pool[k][gid] = values[k]
+            self._pool_index[digest] = gid
+            self._pool_size += 1
+        self._last_id = gid
+        return gid
+
+    def _grow(self) -> None:
+        live = self._pool_size
+        n = min(self.size() + 1, self.buffer_size)  # + the slot being written (its first id may be set already)
+        used = np.unique(np.concatenate([self.graph_ids[:n].ravel(),
+                                         self.next_graph_ids[:n].ravel()])) if live else np.array([], int)
+        if live and len(used) < live // 2:  # compact: drop graphs no transition refers to any more
+            remap = np.full(live, -1, dtype=np.int64)
+            remap[used] = np.arange(len(used))
+            for k in self.pooled:
+                self._pool[k][: len(used)] = self._pool[k][used]
+            self.graph_ids[:n] = remap[self.graph_ids[:n]]
+            self.next_graph_ids[:n] = remap[self.next_graph_ids[:n]]
+            self._pool_index = {d: int(remap[g]) for d, g in self._pool_index.items() if remap[g] >= 0}
+            self._pool_size = len(used)
+            self._last_id = -1
+            return
+        capacity = max(16, 2 * len(self._pool[self.pooled[0]]))
+        for k in self.pooled:
+            grown = np.zeros((capacity, *self._pool[k].shape[1:]), dtype=np.float32)
+            grown[:live] = self._pool[k][:live]
+            self._pool[k] = grown
+
+    # SB3 hooks --------------------------------------------------------
+    def add(self, obs, next_obs, action, reward, done, infos) -> None:
+        pos = self.pos
+        for i in range(self.n_envs):
+            self.graph_ids[pos, i] = self._pool_id({k: obs[k][i] for k in self.pooled})
+            self.next_graph_ids[pos, i] = self._pool_id({k: next_obs[k][i] for k in self.pooled})
+            self.is_demo[pos, i] = bool(infos[i].get("demo", False)) if i < len(infos) else False
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def pooled_observation(self, ids: np.ndarray, n_nodes: int | None = None) -> dict[str, np.ndarray]:
+        """The pooled keys of transitions ``ids``; graph rows cut to ``n_nodes`` (padding only)."""
+        out = {}
+        for k in self.pooled:
+            table = self._pool[k]
+            if n_nodes is not None and k in ("graph", "graph_mask"):
+                table = table[:, :n_nodes]
+            out[k] = table[ids]
+        return out
+
+    def _batch_nodes(self, *id_sets) -> int | None:
+        """Rows that hold a real node in any graph of the batch (at least 1); None without a mask."""
+        if "graph_mask" not in self.pooled:
+            return None
+        masks = self._pool["graph_mask"][np.unique(np.concatenate(id_sets))]
+        real = np.flatnonzero(masks.any(axis=0))
+        return int(real[-1]) + 1 if len(real) else 1
+
+    def _get_samples(self, batch_inds, env=None):
+        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+        obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.observations.items()}
+        next_obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.next_observations.items()}
+        ids, next_ids = self.graph_ids[batch_inds, env_indices], self.next_graph_ids[batch_inds, env_indices]
+        # Padding rows carry nothing (the encoder contract masks them out): a batch keeps only the
+        # leading rows up to the last real node of its graphs, which saves most of the update time.
+        n_nodes = self._batch_nodes(ids, next_ids) if self.trim_padding else None
+        obs_.update(self.pooled_observation(ids, n_nodes))
+        next_obs_.update(self.pooled_observation(next_ids, n_nodes))
+        obs_ = self._normalize_obs(obs_, env)
+        next_obs_ = self._normalize_obs(next_obs_, env)
+        done = self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])
+        return DictReplayBufferSamples(
+            observations={k: self.to_torch(v) for k, v in obs_.items()},
+            actions=self.to_torch(self.actions[batch_inds, env_indices]),
+            next_observations={k: self.to_torch(v) for k, v in next_obs_.items()},
+            dones=self.to_torch(done).reshape(-1, 1),
+            rewards=self.to_torch(self._normalize_reward(self.rewards[batch_inds, env_indices].reshape(-1, 1), env)),
+        )
+
+
+
+class CirlSAC(SAC):
+    """SAC that stores the executed (expert) action of demonstration steps in the replay buffer."""
+
+    def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
+        buffer_action = np.array(buffer_action, copy=True)
+        for i, info in enumerate(infos):
+            if info.get("demo") and info.get("executed_action") is not None:
+                buffer_action[i] = self.policy.scale_action(np.asarray(info["executed_action"], np.float32))
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+
+
+
+# ---------------------------------------------------------------------------- settings
+@dataclass
+class TrainSettings:
+    task: str
+    builder: str = "ground-truth"
+    builder_options: dict = field(default_factory=dict)
+    encoder: str = "scene"
+    encoder_options: dict = field(default_factory=dict)
+    text_encoder: str = DEFAULT_TEXT_ENCODER
+    track: str = "state"
+    seed: int = 0
+    budget: int | None = None
+    out: str = "runs/train"
+    curriculum: bool = True
+    imitation: bool = True
+    imitation_share: float | None = None
+    hyper: dict = field(default_factory=dict)
+    """Overrides of the ``[hyper]`` table of ``baselines/sac-cirl.toml``."""
+    curriculum_options: dict = field(default_factory=dict)
+    """Overrides of the ``[curriculum]`` table."""
+
+    def identity(self) -> dict:
+        """What a checkpoint must match to be evaluated or resumed under these settings."""
+        from sgbench.sim.tasks import get_task_spec
+
+        return dict(task=get_task_spec(self.task).name, track=self.track, builder=self.builder,
+                    builder_options=self.builder_options, encoder=self.encoder, encoder_options=self.encoder_options,
+                    text_encoder=self.text_encoder)
+
+    def run_dir(self) -> Path:
+        from sgbench.sim.tasks import get_task_spec
+
+        name = f"{get_task_spec(self.task).name}-{self.builder}-{self.encoder}-{self.track}-seed{self.seed}"
+        return Path(self.out) / name
+
+
+def standard_budget(task: str) -> int:
+    from sgbench.sim.tasks import get_task_spec
+
+    budgets = load_baseline()["budgets"]
+    name = get_task_spec(task).name
+    if name not in budgets:
+        raise ValueError(f"no sac-cirl budget for task {name!r} in {BASELINE_FILE}; pass --budget")
+    return int(budgets[name])
+
+
+def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0):
+    from sgbench.sim.gym_env import NavigationGymEnv
+    from sgbench.wrappers import SceneGraphObservation
+
+    env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder)
+    env = SceneGraphObservation(env, builder=settings.builder, builder_options=settings.builder_options)
+    share = float(settings.imitation_share if settings.imitation_share is not None else hyper["imitation_share"])
+    env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
+                           expert_options={"speed": float(hyper.get("expert_speed", 0.6))})
+    return CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
+
+
+# ---------------------------------------------------------------------------- checkpoints
+def sidecar_path(checkpoint: str | Path) -> Path:
+    p = Path(checkpoint)
+    return p.with_suffix(".json") if p.suffix == ".zip" else Path(str(p) + ".json")
+
+
+def read_sidecar(checkpoint: str | Path) -> dict:
+    path = sidecar_path(checkpoint)
+    if not Path(checkpoint).exists():
+        raise FileNotFoundError(f"checkpoint {checkpoint} does not exist")
+    if not path.exists():
+        raise ValueError(f"checkpoint {checkpoint} has no sidecar {path.name}: not a sac-cirl checkpoint")
+    return json.loads(path.read_text())
+
+
+def check_identity(meta: dict, expected: dict, where: str) -> None:
+    if meta.get("checkpoint_version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{where}: checkpoint format version {meta.get('checkpoint_version')!r}, "
+                         f"this sgbench reads {CHECKPOINT_VERSION}")
+    for key, want in expected.items():
+        got = meta.get(key)
+        if got != want:
+            raise ValueError(f"{where} was trained for {key} {got!r}, but this run uses {key} {want!r}")
+
+
+def _save_checkpoint(model, path: Path, meta: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(path)
+    sidecar_path(path).write_text(json.dumps(meta, indent=2, sort_keys=True))
+    return path
+
+
+def _rng_state() -> dict:
+    import torch
+
+    return dict(torch=torch.get_rng_state(), numpy=np.random.get_state(), python=random.getstate())
+
+
+def _set_rng_state(state: dict) -> None:
+    import torch
+
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])
+
+
+# ---------------------------------------------------------------------------- logs and plots
+def plot_training(csv_path: Path, out_dir: Path, window: int = 30,
+                  curriculum: CurriculumConfig | None = None) -> list[Path]:
+    """``curriculum.png`` (R and phi against episodes, paper Fig. 6/9) and ``success.png``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    frame = pd.read_csv(csv_path)
+    if frame.empty:
+        return []
+    written = []
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.step(frame["episode"], frame["level_R"], where="post", color="tab:blue", label="R (m)")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("start distance R (m)", color="tab:blue")
+    ax2 = ax.twinx()
+    ax2.step(frame["episode"], np.degrees(frame["level_phi"]), where="post", color="tab:orange", label="phi")
+    ax2.set_ylabel("heading error phi (deg)", color="tab:orange")
+    if curriculum is not None:  # the whole range of levels, so progress reads at a glance
+        pad = 0.05 * (curriculum.r_max - curriculum.r_start or 1.0)
+        ax.set_ylim(curriculum.r_start - pad, curriculum.r_max + pad)
+        ax2.set_ylim(math.degrees(curriculum.phi_start) - 5, math.degrees(curriculum.phi_max) + 5)
+    ax.set_title("curriculum level")
+    fig.tight_layout()
+    fig.savefig(out_dir / "curriculum.png", dpi=100)
+    plt.close(fig)
+    written.append(out_dir / "curriculum.png")
+
+    agent = frame[frame["demo"] == 0]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    if len(agent):
+        ax.plot(agent["episode"], agent["success"].rolling(window, min_periods=1).mean(), label="policy episodes")
+    demo = frame[frame["demo"] == 1]
+    if len(demo):
+        ax.plot(demo["episode"], demo["success"].rolling(window, min_periods=1).mean(), alpha=0.5,
+                label="demonstrations")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"success rate (last {window})")
+    ax.legend(loc="lower right")
+    ax.set_title("training success rate")
+    fig.tight_layout()
+    fig.savefig(out_dir / "success.png", dpi=100)
+    plt.close(fig)
+    written.append(out_dir / "success.png")
+    return written
+
+
+def _truncate_csv(path: Path, episodes: int) -> None:
+    """Keep the header and the rows of the first ``episodes`` episodes (those a checkpoint holds)."""
+    if not path.exists():
+        return
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    kept = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) < episodes] if rows else []
+    with path.open("w", newline="") as f:
+        csv.writer(f).writerows(kept)
+
+
+def tensorboard_available() -> bool:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# ---------------------------------------------------------------------------- the run
+def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
+    base = load_baseline()
+    hyper = dict(base["hyper"])
+    unknown = set(settings.hyper) - set(hyper)
+    if unknown:
+        raise ValueError(f"unknown sac-cirl hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
+    hyper.update(settings.hyper)
+    cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
+    return hyper, cur
+
+
+def run_training(settings: TrainSettings, progress: bool = True, log=print) -> str:
+    """Train (or resume, or return the finished checkpoint of) one run; returns the final ``model.zip``."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from tqdm import tqdm
+
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.protocol import PROTOCOL_VERSION
+
+    torch.set_num_threads(1)
+    Buffer = SceneGraphReplayBuffer
+    hyper, cur_config = _hyper(settings)
+    budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task))
+    if budget <= 0:
+        raise ValueError(f"budget must be positive, got {budget}")
+    run_dir = settings.run_dir()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    identity = settings.identity()
+    final = run_dir / "model.zip"
+    resume_dir = run_dir / "resume"
+    meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=PROTOCOL_VERSION, agent="sac-cirl",
+                seed=settings.seed, budget=budget, curriculum=settings.curriculum, imitation=settings.imitation,
+                hyper=hyper, curriculum_config=asdict(cur_config))
+    if final.exists():
+        done = read_sidecar(final)
+        check_identity(done, identity, f"checkpoint {final}")
+        if done.get("steps_done", 0) >= budget:
+            log(f"{final} already trained for {done['steps_done']} steps: nothing to do")
+            return str(final)
+
+    curriculum = Curriculum(cur_config) if settings.curriculum else None
+    state = None
+    state_path = resume_dir / "state.pkl"
+    if state_path.exists():
+        with state_path.open("rb") as f:
+            state = pickle.load(f)
+        check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
+        for key in ("seed", "curriculum", "imitation"):
+            if state["meta"][key] != meta[key]:
+                raise ValueError(f"resume checkpoint {resume_dir} has {key}={state['meta'][key]!r}, this run "
+                                 f"{meta[key]!r}: use another --out or delete it")
+        if curriculum is not None:
+            curriculum.load_state_dict(state["curriculum"])
+    episode_index = state["episodes"] if state else 0
+    env = DummyVecEnv([lambda: make_env(settings, hyper, curriculum, episode_index)])
+    tb = tensorboard_available()
+    if not tb:
+        log("tensorboard is not installed: logging CSV only (pip install tensorboard for TensorBoard events)")
+    sb3_logger = configure(str(run_dir / "sb3"), ["csv"] + (["tensorboard"] if tb else []))
+
+    if state:
+        model = CirlSAC.load(resume_dir / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(resume_dir / "replay.pkl")
+        _set_rng_state(state["rng"])
+        steps_done = int(model.num_timesteps)
+        log(f"resuming {run_dir} at step {steps_done}, episode {episode_index}")
+    else:
+        policy_kwargs = dict(features_extractor_class=SceneGraphExtractor,
+                             features_extractor_kwargs=dict(encoder=settings.encoder,
+                                                            encoder_options=settings.encoder_options),
+                             net_arch=list(hyper["net_arch"]))
+        model = CirlSAC("MultiInputPolicy", env, learning_rate=float(hyper["learning_rate"]),
+                        buffer_size=int(hyper["buffer_size"]), learning_starts=int(hyper["learning_starts"]),
+                        batch_size=int(hyper["batch_size"]), tau=float(hyper["tau"]), gamma=float(hyper["gamma"]),
+                        train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
+                        ent_coef=hyper["ent_coef"], replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
+                        seed=settings.seed, device="cpu", verbose=0)
+        steps_done = 0
+        _truncate_csv(run_dir / "episodes.csv", 0)
+    model.set_logger(sb3_logger)
+    csv_path = run_dir / "episodes.csv"
+    _truncate_csv(csv_path, episode_index)
+    new_file = not csv_path.exists() or csv_path.stat().st_size == 0
+    csv_file = csv_path.open("a", newline="")
+    writer = csv.writer(csv_file)
+    if new_file:
+        writer.writerow(CSV_COLUMNS)
+    every = int(hyper["checkpoint_every"])
+
+    def save_resume(model, episodes: int) -> None:
+        resume_dir.mkdir(parents=True, exist_ok=True)
+        model.save(resume_dir / "model.zip")
+        model.save_replay_buffer(resume_dir / "replay.pkl")
+        payload = dict(meta=dict(meta, steps_done=int(model.num_timesteps)), episodes=episodes, rng=_rng_state(),
+                       curriculum=curriculum.state_dict() if curriculum else None)
+        tmp = state_path.with_suffix(".tmp")
+        with tmp.open("wb") as f:
+            pickle.dump(payload, f)
+        tmp.replace(state_path)
+        csv_file.flush()
+        plot_training(csv_path, run_dir, curriculum=cur_config)
+
+    class Progress(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.bar = tqdm(total=budget, initial=steps_done, unit="step", disable=not progress, dynamic_ncols=True,
+                            desc=f"sac-cirl {identity['task']} seed {settings.seed}")
+            self.last_save = steps_done
+            self.episodes = episode_index
+            self.recent: list[bool] = []
+            self.t0, self.n0 = time.perf_counter(), steps_done
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            for info, done in zip(self.locals["infos"], self.locals["dones"]):
+                if not done or "episode_index" not in info:
+                    continue
+                writer.writerow([info["episode_index"], self.num_timesteps, info["episode_length"],
+                                 f"{info['level_R']:.4f}", f"{info['level_phi']:.4f}", int(info["demo"]),
+                                 int(info["success"]), int(info["collision"]), int(info["time_out"]),
+                                 f"{info['episode_return']:.3f}"])
+                self.episodes = info["episode_index"] + 1
+                if not info["demo"]:
+                    self.recent = (self.recent + [bool(info["success"])])[-30:]
+                sr = sum(self.recent) / max(len(self.recent), 1)
+                level = "" if curriculum is None else f" R {curriculum.distance:.2f} phi {math.degrees(curriculum.heading_error):.0f}"
+                self.bar.set_postfix_str(f"ep {self.episodes}{level} SR {sr:.2f}")
+                self.logger.record("train/success_rate", sr)
+                if curriculum is not None:
+                    self.logger.record("curriculum/R", curriculum.distance)
+                    self.logger.record("curriculum/phi", curriculum.heading_error)
+                if self.num_timesteps - self.last_save >= every:  # at an episode end: resume replays no half-episode
+                    save_resume(self.model, self.episodes)
+                    self.last_save = self.num_timesteps
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+            dt = time.perf_counter() - self.t0
+            self.steps_per_s = (self.num_timesteps - self.n0) / max(dt, 1e-9)
+
+    callback = Progress()
+    try:
+        model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
+                    progress_bar=False)
+        save_resume(model, callback.episodes)
+        meta_final = dict(meta, steps_done=int(model.num_timesteps), episodes=callback.episodes,
+                          curriculum_state=curriculum.state_dict() if curriculum else None,
+                          steps_per_s=round(callback.steps_per_s, 1))
+        _save_checkpoint(model, final, meta_final)
+    finally:
+        csv_file.close()
+        env.close()
+    plot_training(csv_path, run_dir, curriculum=cur_config)
+    log(f"trained {model.num_timesteps} steps ({callback.episodes} episodes, {callback.steps_per_s:.0f} steps/s "
+        f"this session): {final}")
+    return str(final)

@@ -1,0 +1,294 @@
+"""sac-cirl: the curriculum rule, imitation transitions, training/resume, checkpoints, evaluation."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from sgbench.curriculum import Curriculum, CurriculumConfig
+
+TINY = dict(learning_starts=100, buffer_size=5000, checkpoint_every=150, batch_size=32, net_arch=[32, 32])
+
+
+# ---------------------------------------------------------------------------- curriculum rule
+def _cur(**kw):
+    return Curriculum(CurriculumConfig(**{"r_start": 1.0, "r_step": 0.5, "r_max": 2.0, "phi_step": math.pi / 2,
+                                          "phi_max": math.pi, **kw}))
+
+
+def test_curriculum_needs_a_full_window_above_85_percent():
+    c = _cur()
+    for _ in range(29):
+        assert not c.record(True)
+    assert c.level == (1.0, 0.0)
+    assert c.record(True)  # 30/30 > 85%
+    assert c.level == (1.0, math.pi / 2)
+    # 25/30 = 83.3% is not > 85%; 26/30 = 86.7% is
+    c2 = _cur()
+    for i in range(30):
+        c2.record(i >= 5)
+    assert c2.level == (1.0, 0.0)
+    c3 = _cur()
+    for i in range(30):
+        c3.record(i >= 4)
+    assert c3.level == (1.0, math.pi / 2)
+
+
+def test_curriculum_phi_steps_then_r_steps_then_stays():
+    c = _cur()
+    seen = [c.level]
+    for _ in range(8 * 30):
+        if c.record(True):
+            seen.append(c.level)
+    half = math.pi / 2
+    assert seen == [(1.0, 0.0), (1.0, half), (1.0, math.pi), (1.5, 0.0), (1.5, half), (1.5, math.pi),
+                    (2.0, 0.0), (2.0, half), (2.0, math.pi)]
+    assert c.at_max and not c.record(True)
+
+
+def test_timeouts_are_failures_and_demos_are_excluded():
+    c = _cur()
+    for _ in range(25):
+        c.record(True)
+    for _ in range(5):  # time-outs are recorded as success=False
+        c.record(False)
+    assert c.level == (1.0, 0.0) and len(c.results) == 30
+    c = _cur()
+    for _ in range(100):
+        assert not c.record(True, demo=True)
+    assert len(c.results) == 0 and c.level == (1.0, 0.0)
+
+
+def test_window_clears_on_change_or_rolls():
+    c = _cur()
+    for _ in range(30):
+        c.record(True)
+    assert len(c.results) == 0
+    r = _cur(clear_on_change=False)
+    for _ in range(31):
+        r.record(True)
+    assert r.level == (1.0, math.pi) and len(r.results) == 30
+
+
+def test_curriculum_state_round_trip():
+    c = _cur()
+    for i in range(75):
+        c.record(i % 7 != 0)
+    state = json.loads(json.dumps(c.state_dict()))
+    d = _cur()
+    d.load_state_dict(state)
+    assert (d.level, list(d.results), d.changes) == (c.level, list(c.results), c.changes)
+    with pytest.raises(ValueError):
+        _cur(window=10).load_state_dict(state)
+
+
+# ---------------------------------------------------------------------------- imitation transitions
+def test_imitation_transitions_store_the_executed_action_and_the_demo_flag():
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=1.0)
+    hyper, cur = _hyper(settings)
+    env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
+    executed = []
+
+    class Grab(BaseCallback):
+        def _on_step(self):
+            executed.append(np.asarray(self.locals["infos"][0]["executed_action"]))
+            return True
+
+    model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
+                    replay_buffer_class=SceneGraphReplayBuffer, seed=0, device="cpu",
+                    policy_kwargs=dict(features_extractor_class=SceneGraphExtractor, net_arch=[16, 16],
+                                       features_extractor_kwargs=dict(encoder="scene")))
+    model.learn(60, callback=Grab())
+    buf = model.replay_buffer
+    n = buf.pos
+    assert n == 60 and buf.is_demo[:n].all()
+    np.testing.assert_allclose(buf.actions[:n, 0], np.stack(executed), atol=1e-6)
+    # the policy (random before learning_starts) did not drive: the expert's actions are not uniform noise
+    assert np.abs(buf.actions[:n, 0]).max() <= 1.0
+    # pooled graphs come back in samples with the right keys
+    sample = buf.sample(8)
+    assert {"graph", "graph_mask", "command", "pose", "velocity"} <= set(sample.observations)
+    assert sample.observations["graph"].shape[1] <= 32
+    env.close()
+
+
+def test_graph_pool_survives_compaction_and_trims_padding():
+    from gymnasium import spaces
+
+    from sgbench.train import SceneGraphReplayBuffer
+
+    space = spaces.Dict({"pose": spaces.Box(-9, 9, (3,)), "command": spaces.Box(-1, 1, (4,)),
+                         "graph": spaces.Box(-9, 9, (6, 10)), "graph_mask": spaces.Box(0, 1, (6,))})
+    buf = SceneGraphReplayBuffer(50, space, spaces.Box(-1, 1, (2,)), device="cpu")
+    rng = np.random.default_rng(0)
+
+    def obs(k):  # episode k: a distinct graph of 1 + k % 3 nodes
+        n = 1 + k % 3
+        graph = np.zeros((6, 10), np.float32)
+        graph[:n] = k + rng.random((n, 10))
+        mask = np.zeros(6, np.float32)
+        mask[:n] = 1
+        return {"pose": np.full((1, 3), k, np.float32), "command": np.full((1, 4), k % 2, np.float32),
+                "graph": graph[None], "graph_mask": mask[None]}
+
+    graphs = {}
+    for step in range(400):  # 80 episodes of 5 steps in a 50-slot buffer: the pool must compact
+        k = step // 5
+        o = obs(k)
+        graphs.setdefault(k, o)
+        buf.add(graphs[k], graphs[k], np.zeros((1, 2)), np.zeros(1), np.zeros(1), [{"demo": k % 2 == 0}])
+    assert buf._pool_size < 80
+    s = buf.sample(200)
+    pose = s.observations["pose"][:, 0].numpy().astype(int)
+    n = s.observations["graph"].shape[1]
+    assert n == 3  # padding beyond the last real node of the batch is cut
+    for i, k in enumerate(pose):
+        np.testing.assert_array_equal(s.observations["graph"][i].numpy(), graphs[k]["graph"][0, :n])
+        np.testing.assert_array_equal(s.observations["graph_mask"][i].numpy(), graphs[k]["graph_mask"][0, :n])
+        assert s.observations["command"][i, 0].item() == k % 2
+    assert buf.is_demo.sum() == 25
+
+
+def test_imitation_share_is_seeded():
+    from sgbench.train import ImitationWrapper
+    from sgbench.sim.gym_env import NavigationGymEnv
+    from sgbench.wrappers import SceneGraphObservation
+
+    env = ImitationWrapper(SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing")), share=0.3, seed=0)
+    first = [env.reset(seed=s)[1]["demo"] for s in range(40)]
+    again = [env.reset(seed=s)[1]["demo"] for s in range(40)]
+    env.close()
+    assert first == again
+    assert 4 <= sum(first) <= 20
+
+
+# ---------------------------------------------------------------------------- training, resume, evaluation
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    from sgbench.train import TrainSettings, run_training
+
+    out = tmp_path_factory.mktemp("train")
+    settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(out), hyper=dict(TINY))
+    path = run_training(settings, progress=False, log=lambda m: None)
+    return settings, path
+
+
+def test_training_writes_checkpoint_logs_and_plots(trained):
+    from sgbench.train import read_sidecar
+
+    settings, path = trained
+    run = settings.run_dir()
+    meta = read_sidecar(path)
+    assert meta["steps_done"] == 300 and meta["task"] == "pole" and meta["encoder"] == "scene"
+    assert meta["text_encoder"] == "hashing" and meta["protocol_version"]
+    for name in ("episodes.csv", "curriculum.png", "success.png", "resume/model.zip", "resume/replay.pkl",
+                 "resume/state.pkl", "sb3/progress.csv"):
+        assert (run / name).exists(), name
+    rows = list(csv.DictReader((run / "episodes.csv").open()))
+    assert rows and set(rows[0]) >= {"episode", "level_R", "level_phi", "demo", "success", "time_out", "return"}
+    assert [int(r["episode"]) for r in rows] == list(range(len(rows)))
+    assert float(rows[0]["level_R"]) == 1.25
+
+
+def test_training_resumes_from_the_last_checkpoint(trained):
+    from sgbench.train import TrainSettings, read_sidecar, run_training
+
+    settings, path = trained
+    before = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
+    logs = []
+    more = TrainSettings(**{**settings.__dict__, "budget": 450})
+    path2 = run_training(more, progress=False, log=logs.append)
+    assert any("resuming" in m and "step 300" in m for m in logs)
+    assert 450 <= read_sidecar(path2)["steps_done"] < 450 + 4  # SB3 collects whole train_freq rounds
+    after = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
+    assert [int(r["episode"]) for r in after] == list(range(len(after))) and len(after) > len(before)
+    # the same command once more: nothing to do
+    logs.clear()
+    run_training(more, progress=False, log=logs.append)
+    assert any("nothing to do" in m for m in logs)
+
+
+def test_an_interrupted_run_resumes_from_its_periodic_checkpoint(tmp_path, monkeypatch):
+    import sgbench.train as train
+
+    settings = train.TrainSettings(task="pole", text_encoder="hashing", budget=320, out=str(tmp_path),
+                                   hyper=dict(TINY), imitation=False)
+    real_plot = train.plot_training
+
+    def crash(*args, **kwargs):  # the first periodic checkpoint is written, then the run "dies"
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train, "plot_training", crash)
+    with pytest.raises(KeyboardInterrupt):
+        train.run_training(settings, progress=False, log=lambda m: None)
+    monkeypatch.setattr(train, "plot_training", real_plot)
+    assert not (settings.run_dir() / "model.zip").exists()
+    logs = []
+    path = train.run_training(settings, progress=False, log=logs.append)
+    step = next(int(m.split("at step ")[1].split(",")[0]) for m in logs if "resuming" in m)
+    assert 150 <= step < 320
+    assert train.read_sidecar(path)["steps_done"] >= 320
+    rows = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
+    assert [int(r["episode"]) for r in rows] == list(range(len(rows)))
+    assert {r["demo"] for r in rows} == {"0"}
+
+
+def test_checkpoint_for_another_encoder_or_task_is_refused(trained):
+    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.evaluate import EvalConfig
+
+    _, path = trained
+    ok = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path)
+    SacCirlAgent.check_checkpoint(path, ok)
+    for change, word in ((dict(encoder="target"), "encoder"), (dict(task="two-wall"), "task"),
+                         (dict(builder="noisy"), "builder"), (dict(text_encoder="minilm"), "text_encoder"),
+                         (dict(track="rgb"), "track")):
+        with pytest.raises(ValueError, match=word):
+            SacCirlAgent.check_checkpoint(path, EvalConfig(**{**ok.__dict__, **change}))
+
+
+def test_evaluate_a_checkpoint(trained, tmp_path):
+    from sgbench.cli import main
+    from sgbench.evaluate import EvalConfig, evaluate
+
+    _, path = trained
+    config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path,
+                        episodes=3, out=str(tmp_path / "eval"))
+    frame = evaluate(config, progress=False, log=lambda m: None)
+    assert len(frame) == 3 and set(frame["encoder"]) == {"scene"}
+    # the CLI refuses a mismatching checkpoint before writing anything
+    out = tmp_path / "bad"
+    rc = main(["evaluate", "--task", "pole", "--agent", "sac-cirl", "--encoder", "target", "--text-encoder",
+               "hashing", "--checkpoint", path, "--episodes", "3", "--out", str(out), "--quiet"])
+    assert rc == 2 and not out.exists()
+
+
+def test_standard_budget_reads_the_baseline_file():
+    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.evaluate import standard_budget
+
+    for task in ("pole", "two-wall", "random-chairs"):
+        assert SacCirlAgent.standard_budget(task) > 0
+    assert standard_budget("pole", "sac-cirl") == SacCirlAgent.standard_budget("pole")
+
+
+def test_evaluate_without_a_checkpoint_trains_under_the_given_budget(tmp_path):
+    from sgbench.evaluate import EvalConfig, evaluate
+
+    config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", budget=300,
+                        episodes=2, out=str(tmp_path / "ev"))
+    frame = evaluate(config, progress=False, log=lambda m: None)
+    assert len(frame) == 2 and set(frame["encoder"]) == {"scene"} and set(frame["budget"]) == {300}
+    assert (frame["standard_budget"] > 300).all()  # a non-standard budget is recorded as such
+    checkpoint = frame["checkpoint"].iloc[0]
+    assert checkpoint and (tmp_path / "ev" / "checkpoints").exists()
