@@ -45,7 +45,7 @@ class SceneGraphObservation(gym.Wrapper):
 
     def _view(self, info: dict) -> SceneView:
         view = SceneView(self.env.unwrapped.spec_task, info["target_index"], info["chair_config"])
-        view.renderer_factory = lambda: _scan_renderer(view)  # built only if the builder asks
+        view.renderer_factory = lambda: scan_renderer(view)  # built only if the builder asks
         return view
 
     def _attach(self, info: dict) -> None:
@@ -75,7 +75,7 @@ class SceneGraphObservation(gym.Wrapper):
         return self._extend(obs), reward, terminated, truncated, info
 
 
-def _scan_renderer(view: SceneView):
+def scan_renderer(view: SceneView):
     from sgbench.builders.perception import default_renderer_factory
 
     return default_renderer_factory(view)
