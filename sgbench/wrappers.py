@@ -76,6 +76,7 @@ class SceneGraphObservation(gym.Wrapper):
 
 
 def scan_renderer(view: SceneView):
+    """The perception builder's renderer for ``view``'s task (imported only when a builder asks)."""
     from sgbench.builders.perception import default_renderer_factory
 
     return default_renderer_factory(view)
