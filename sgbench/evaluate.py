@@ -264,7 +264,7 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
             frame = store.episodes_frame([run.run_id])
             successes, finished = int(frame["success"].sum()), len(frame)
             bar = tqdm(total=len(episodes), initial=len(done), desc=f"{spec.name} {config.agent} seed {seed}",
-                       unit="ep", disable=not progress, dynamic_ncols=True)
+                       unit="ep", disable=not progress, dynamic_ncols=True, mininterval=0.5)
             iterator = _iter_ray if config.backend == "ray" else _iter_local
             for record in iterator(config, seed, checkpoint, todo):
                 if store.add(run.run_id, record):

@@ -520,6 +520,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         def __init__(self):
             super().__init__()
             self.bar = tqdm(total=budget, initial=steps_done, unit="step", disable=not progress, dynamic_ncols=True,
+                            mininterval=0.5,
                             desc=f"sac-cirl {identity['task']} seed {settings.seed}")
             self.last_save = steps_done
             self.episodes = episode_index
