@@ -2,11 +2,9 @@
 
 import sys
 import types
-from importlib.metadata import EntryPoint
 
 import pytest
 
-from sgbench import registry as registry_mod
 from sgbench.registry import Registry, RegistryError
 
 
@@ -50,20 +48,41 @@ def test_module_attr_path(monkeypatch):
         reg.get("no_such_module_xyz:Thing")
 
 
-def test_entry_points(monkeypatch):
-    mod = types.ModuleType("ep_plugin_mod")
+def test_entry_points_of_an_installed_package(tmp_path, monkeypatch):
+    """A real distribution on sys.path (dist-info with entry_points.txt), found by importlib.metadata."""
+    import importlib
 
-    class FromEntryPoint:
-        """Installed through an entry point."""
+    pkg = tmp_path / "my_sgbench_plugin"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(
+        "import torch\n"
+        "class Constant(torch.nn.Module):\n"
+        "    \"\"\"A constant feature, shipped by another package.\"\"\"\n"
+        "    def __init__(self, text_dim):\n"
+        "        super().__init__()\n"
+        "        self.output_dim = 1\n"
+        "    def forward(self, nodes, mask, goal, pose):\n"
+        "        return torch.ones(nodes.shape[0], 1)\n")
+    dist = tmp_path / "my_sgbench_plugin-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-sgbench-plugin\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[sgbench.encoders]\nconstant-from-ep = my_sgbench_plugin:Constant\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.invalidate_caches()
 
-    mod.FromEntryPoint = FromEntryPoint
-    monkeypatch.setitem(sys.modules, "ep_plugin_mod", mod)
-    eps = [EntryPoint(name="ep-widget", value="ep_plugin_mod:FromEntryPoint", group="sgbench.widgets")]
-    monkeypatch.setattr(registry_mod, "entry_points", lambda group: [e for e in eps if e.group == group])
-    reg = Registry("widget", group="sgbench.widgets")
-    assert "ep-widget" in reg.names()
-    assert reg.get("ep-widget") is FromEntryPoint
-    assert reg.entry("ep-widget").description == "Installed through an entry point."
+    from sgbench.encoders import make_encoder
+
+    reg = Registry("graph encoder", group="sgbench.encoders")  # a fresh registry scans the group
+    entry = reg.entry("constant-from-ep")
+    assert entry.description == "A constant feature, shipped by another package."
+    assert "my-sgbench-plugin" in entry.source
+    # and the real registry (as `sgbench list encoders` uses it) once it rescans
+    from sgbench import encoders
+
+    monkeypatch.setattr(encoders.ENCODERS, "_entries", dict(encoders.ENCODERS._entries))  # restored afterwards
+    monkeypatch.setattr(encoders.ENCODERS, "_entry_points_loaded", False)
+    assert "constant-from-ep" in encoders.ENCODERS.names()
+    assert make_encoder("constant-from-ep", text_dim=8).output_dim == 1
 
 
 def test_task_registry_accepts_a_spec_path(tmp_path):
