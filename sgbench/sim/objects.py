@@ -33,18 +33,26 @@ class SceneObject:
         return np.asarray(self.extent, dtype=np.float64)
 
 
-def ground_truth_objects(spec: TaskSpec, target_index: int, chair_config: int | None) -> list[SceneObject]:
-    """Walls, furniture and obstacles, the chairs of ``chair_config`` and the target object."""
+def wall_boxes(spec: TaskSpec) -> dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]]:
+    """The four walls as boxes: side -> (centre (x, y, z), full extent), map frame, metres.
+
+    The walls stand just outside the floor; west and east ones run past the corners, so the
+    four boxes close the room. The simulator builds exactly these boxes.
+    """
     w, d = spec.room.size
     t, h = spec.room.wall_thickness, spec.room.wall_height
-    walls = {
-        "west": ((-t / 2, d / 2, h / 2), (t, d, h)),
-        "east": ((w + t / 2, d / 2, h / 2), (t, d, h)),
-        "south": ((w / 2, -t / 2, h / 2), (w, t, h)),
-        "north": ((w / 2, d + t / 2, h / 2), (w, t, h)),
+    return {
+        "west": ((-t / 2, d / 2, h / 2), (t, d + 2 * t, h)),
+        "east": ((w + t / 2, d / 2, h / 2), (t, d + 2 * t, h)),
+        "south": ((w / 2, -t / 2, h / 2), (w + 2 * t, t, h)),
+        "north": ((w / 2, d + t / 2, h / 2), (w + 2 * t, t, h)),
     }
+
+
+def ground_truth_objects(spec: TaskSpec, target_index: int, chair_config: int | None) -> list[SceneObject]:
+    """Walls, furniture and obstacles, the chairs of ``chair_config`` and the target object."""
     out = [SceneObject(f"wall-{side}", f"{spec.room.wall_color(side)} wall", c, e, spec.room.wall_color(side))
-           for side, (c, e) in walls.items()]
+           for side, (c, e) in wall_boxes(spec).items()]
     for obj in spec.objects:
         ex, ey, ez = obj.box_extent
         out.append(SceneObject(obj.id, obj.tag, (obj.center[0], obj.center[1], ez / 2), (ex, ey, ez), obj.color, obj.yaw))

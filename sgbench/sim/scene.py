@@ -17,6 +17,7 @@ from mani_skill.utils.structs import Actor
 from transforms3d.euler import euler2quat
 
 from sgbench.sim.colors import rgba
+from sgbench.sim.objects import wall_boxes
 from sgbench.sim.spec import ChairSpec, ObjectSpec, TaskSpec
 
 # a SAPIEN cylinder's axis is its local x; this turns it upright
@@ -60,22 +61,13 @@ def _build_object(scene: ManiSkillScene, obj: ObjectSpec) -> Actor:
 
 
 def _build_walls(scene: ManiSkillScene, spec: TaskSpec) -> list[Actor]:
-    w, d = spec.room.size
-    t, h = spec.room.wall_thickness, spec.room.wall_height
-    # side -> (centre x, centre y, half x, half y); walls overlap at the corners
-    walls = {
-        "west": (-t / 2, d / 2, t / 2, d / 2 + t),
-        "east": (w + t / 2, d / 2, t / 2, d / 2 + t),
-        "south": (w / 2, -t / 2, w / 2 + t, t / 2),
-        "north": (w / 2, d + t / 2, w / 2 + t, t / 2),
-    }
     actors = []
-    for side, (cx, cy, hx, hy) in walls.items():
+    for side, (centre, extent) in wall_boxes(spec).items():
         builder = scene.create_actor_builder()
-        half = [hx, hy, h / 2]
+        half = [e / 2 for e in extent]
         builder.add_box_collision(half_size=half)
         builder.add_box_visual(half_size=half, material=_material(spec.room.wall_color(side)))
-        builder.initial_pose = sapien.Pose([cx, cy, h / 2])
+        builder.initial_pose = sapien.Pose(list(centre))
         actors.append(builder.build_static(name=f"wall-{side}"))
     return actors
 

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib import patches, transforms  # noqa: E402
 
 from sgbench.sim.colors import rgba  # noqa: E402
+from sgbench.sim.objects import wall_boxes  # noqa: E402
 from sgbench.sim.robot import ROBOT_RADIUS  # noqa: E402
 from sgbench.sim.spec import TaskSpec  # noqa: E402
 
@@ -39,12 +40,11 @@ def draw_map(ax, spec: TaskSpec, target_index: int | None = None, chair_config: 
     :param path: (N, 2) array of visited positions or ``None``.
     """
     w, d = spec.room.size
-    t = spec.room.wall_thickness
     ax.add_patch(patches.Rectangle((0, 0), w, d, facecolor=rgba(spec.room.floor_color), edgecolor="none", zorder=0))
-    walls = {"west": ((-t, -t), t, d + 2 * t), "east": ((w, -t), t, d + 2 * t),
-             "south": ((-t, -t), w + 2 * t, t), "north": ((-t, d), w + 2 * t, t)}
-    for side, (xy, ww, hh) in walls.items():
-        ax.add_patch(patches.Rectangle(xy, ww, hh, facecolor=rgba(spec.room.wall_color(side)), edgecolor="black", lw=0.8))
+    for side, (centre, extent) in wall_boxes(spec).items():
+        corner = (centre[0] - extent[0] / 2, centre[1] - extent[1] / 2)
+        ax.add_patch(patches.Rectangle(corner, extent[0], extent[1], facecolor=rgba(spec.room.wall_color(side)),
+                                       edgecolor="black", lw=0.8))
     for obj in spec.objects:
         colour = rgba(obj.color)
         if obj.shape == "cylinder":
