@@ -185,7 +185,6 @@ def _build_view_graph(args, builder_name: str, options: dict):
     from sgbench.builders import SceneView, build_graph, make_builder
     from sgbench.sim.tasks import get_task_spec
     from sgbench.text import make_text_encoder
-    from sgbench.wrappers import scan_renderer
 
     spec = get_task_spec(args.task)
     if args.chair_config is not None and not 0 <= args.chair_config < len(spec.chair_configs):
@@ -195,7 +194,6 @@ def _build_view_graph(args, builder_name: str, options: dict):
         raise ValueError(f"--target {args.target}: task {spec.name!r} has {len(spec.targets)} targets")
     chair_config = args.chair_config if args.chair_config is not None else (0 if spec.chair_configs else None)
     view = SceneView(spec, args.target, chair_config)
-    view.renderer_factory = lambda: scan_renderer(view)
     text_encoder = make_text_encoder(args.text_encoder)
     builder = make_builder(builder_name, **options)
     return view, build_graph(view, builder, text_encoder, args.text_encoder, seed=args.seed), text_encoder

@@ -322,7 +322,6 @@ def evaluate_builders(tasks: Iterable[str], builders: list[tuple[str, dict]], te
             per_graph, times = [], []
             for target_index, chair_config in configs:
                 view = SceneView(spec, target_index, chair_config)
-                view.renderer_factory = _renderer_factory(view)
                 for seed in run_seeds:
                     t0 = time.perf_counter()
                     graph = build_graph(view, builder, text_encoder, text_encoder_name, seed=seed, cache=None)
@@ -341,14 +340,6 @@ def evaluate_builders(tasks: Iterable[str], builders: list[tuple[str, dict]], te
             rows.append(row)
     return pd.DataFrame(rows)
 
-
-def _renderer_factory(view: SceneView):
-    def factory():
-        from sgbench.builders.perception import default_renderer_factory
-
-        return default_renderer_factory(view)
-
-    return factory
 
 
 def _markdown(df) -> str:

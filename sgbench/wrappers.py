@@ -44,9 +44,7 @@ class SceneGraphObservation(gym.Wrapper):
         self._graph_obs: dict[str, np.ndarray] = {}
 
     def _view(self, info: dict) -> SceneView:
-        view = SceneView(self.env.unwrapped.spec_task, info["target_index"], info["chair_config"])
-        view.renderer_factory = lambda: scan_renderer(view)  # built only if the builder asks
-        return view
+        return SceneView(self.env.unwrapped.spec_task, info["target_index"], info["chair_config"])
 
     def _attach(self, info: dict) -> None:
         graph = build_graph(self._view(info), self.builder, self.text_encoder, self.text_encoder_name,
@@ -73,10 +71,3 @@ class SceneGraphObservation(gym.Wrapper):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         return self._extend(obs), reward, terminated, truncated, info
-
-
-def scan_renderer(view: SceneView):
-    """The perception builder's renderer for ``view``'s task (imported only when a builder asks)."""
-    from sgbench.builders.perception import default_renderer_factory
-
-    return default_renderer_factory(view)

@@ -18,7 +18,6 @@ import torch
 from sgbench.builders import SceneView, build_graph, make_builder
 from sgbench.encoders import make_encoder
 from sgbench.sim.tasks import get_task_spec
-from sgbench.wrappers import scan_renderer
 
 
 @dataclass
@@ -46,7 +45,6 @@ def _median_time(fn, repeats: int) -> float:
 def bench_builders(task: str, builders: list[str], text_encoder, repeats: int = 20, progress=None) -> list[Timing]:
     spec = get_task_spec(task)
     view = SceneView(spec, 0, 0 if spec.chair_configs else None)
-    view.renderer_factory = lambda: scan_renderer(view)
     bare = _median_time(lambda: text_encoder.encode([o.tag for o in view.objects()]), repeats)
     out = []
     for name in builders:

@@ -41,6 +41,7 @@ class SceneView:
     :param target_index: which target placement.
     :param chair_config: which chair configuration (``None`` without chairs).
     :param renderer_factory: builds a renderer for perception builders; called at most once.
+        ``None`` means the perception module's shared renderer of the view's task.
     """
 
     spec: TaskSpec
@@ -55,9 +56,12 @@ class SceneView:
 
     def renderer(self):
         if self._renderer is None:
-            if self.renderer_factory is None:
-                raise RuntimeError("this scene view has no renderer; perception builders need one")
-            self._renderer = self.renderer_factory()
+            if self.renderer_factory is None:  # imported only when a builder asks: it starts SAPIEN
+                from sgbench.builders.perception import get_renderer
+
+                self._renderer = get_renderer(self.spec)
+            else:
+                self._renderer = self.renderer_factory()
         return self._renderer
 
     @property

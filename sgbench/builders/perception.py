@@ -403,12 +403,6 @@ class PerceptionBuilder:
     def poses(self, spec: TaskSpec) -> np.ndarray:
         return scan_poses(spec.room.size, self.viewpoints, self.headings)
 
-    def _renderer(self, view: SceneView) -> SceneRenderer:
-        try:
-            return view.renderer()
-        except RuntimeError:  # a view without a renderer factory: the module's renderer of its task
-            return default_renderer_factory(view)
-
     def _clean(self, xyz: np.ndarray, rgb: np.ndarray):
         """Voxel down-sampling, statistical outlier removal, optional DBSCAN (largest cluster)."""
         import open3d as o3d
@@ -428,7 +422,7 @@ class PerceptionBuilder:
     def build(self, view: SceneView, text_encoder, seed: int | None = None) -> SceneGraph:
         t0 = time.perf_counter()
         spec = view.spec
-        renderer = self._renderer(view)
+        renderer = view.renderer()
         frames = renderer.render(view, self.poses(spec), self.camera_size, self.camera_fov)
         names = renderer.instance_names(self.camera_size, self.camera_fov)
         t1 = time.perf_counter()
