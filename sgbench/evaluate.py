@@ -9,17 +9,16 @@ skipped. Episodes are independent and seeded by their ids, so any number of work
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from sgbench.protocol import Episode, ProtocolError, load_episode_set, spl
+from sgbench.protocol import Episode, load_episode_set, spl
 from sgbench.records import EpisodeRecord, RecordStore, RunInfo
 from sgbench.text import DEFAULT_TEXT_ENCODER
 

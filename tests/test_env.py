@@ -83,8 +83,7 @@ def test_drive_to_target_succeeds(make_env):
 
 def test_distance_without_angle_gets_the_middle_reward(make_env):
     env = make_env("pole")
-    tx, ty = 7.5, 3.0
-    # 1.0 m from the target but facing away from it: distance met, angle not
+    # 1.0 m from the target (7.5, 3.0) but facing away from it: distance met, angle not
     env.reset(seed=0, options=dict(start_pose=[6.6, 3.45, math.pi], target_index=2))
     obs, r, term, trunc, info = env.step(STOP)
     assert info["distance_error"] <= 1.1 and info["angle_error"] > math.radians(13)

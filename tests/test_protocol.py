@@ -7,7 +7,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from sgbench.protocol import (DISTANCE_LEVELS, ProtocolError, episode_seed, generate_episode_set, load_episode_set,
+from sgbench.protocol import (ProtocolError, episode_seed, generate_episode_set, load_episode_set,
                               spl, wilson_interval, write_episode_set)
 from sgbench.sim.episode import START_MARGIN, errors
 from sgbench.sim.robot import ROBOT_RADIUS
