@@ -202,10 +202,10 @@ def _build_view_graph(args, builder_name: str, options: dict):
 def _cmd_graph(args) -> int:
     import matplotlib.pyplot as plt
 
-    from sgbench.builders import parse_builder_options
+    from sgbench.registry import parse_options
     from sgbench.viz.graph_plot import graph_figure
 
-    options = parse_builder_options(args.builder_opt)
+    options = parse_options(args.builder_opt)
     view, graph, _ = _build_view_graph(args, args.builder, options)
     graphs = {f"builder '{args.builder}'": graph}
     if args.builder != "ground-truth":
@@ -230,7 +230,7 @@ def _cmd_graph(args) -> int:
 
 
 def _cmd_graph_quality(args) -> int:
-    from sgbench.builders import parse_builder_options
+    from sgbench.registry import parse_options
     from sgbench.quality import evaluate_builders, write_quality_table
     from sgbench.sim.tasks import TASKS
     from sgbench.text import make_text_encoder
@@ -239,7 +239,7 @@ def _cmd_graph_quality(args) -> int:
     if args.builder == "all":
         builders = [("ground-truth", {}), ("noisy", {}), ("perception", {})]
     else:
-        builders = [(args.builder, parse_builder_options(args.builder_opt))]
+        builders = [(args.builder, parse_options(args.builder_opt))]
     seeds = [int(s) for s in args.seeds.split(",")]
     df = evaluate_builders(tasks, builders, make_text_encoder(args.text_encoder), seeds,
                            progress=lambda m: print("  " + m, file=sys.stderr))
@@ -283,13 +283,13 @@ def _parse_seeds(text: str) -> tuple[int, ...]:
 
 
 def _eval_config(args):
-    from sgbench.builders import parse_builder_options
+    from sgbench.registry import parse_options
     from sgbench.evaluate import EvalConfig
 
     return EvalConfig(
-        task=args.task, agent=args.agent, builder=args.builder, builder_options=parse_builder_options(args.builder_opt),
-        encoder=args.encoder, encoder_options=parse_builder_options(args.encoder_opt), text_encoder=args.text_encoder,
-        agent_options=parse_builder_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
+        task=args.task, agent=args.agent, builder=args.builder, builder_options=parse_options(args.builder_opt),
+        encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
+        agent_options=parse_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
         backend=args.backend, video=args.video)
 
@@ -325,14 +325,14 @@ def _cmd_leaderboard(args) -> int:
 
 
 def _cmd_train(args) -> int:
-    from sgbench.builders import parse_builder_options
+    from sgbench.registry import parse_options
     from sgbench.train import TrainSettings, run_training
 
     if args.agent != "sac-cirl":
         raise ValueError(f"sgbench train trains sac-cirl only, got --agent {args.agent!r}")
     settings = TrainSettings(
-        task=args.task, builder=args.builder, builder_options=parse_builder_options(args.builder_opt),
-        encoder=args.encoder, encoder_options=parse_builder_options(args.encoder_opt), text_encoder=args.text_encoder,
+        task=args.task, builder=args.builder, builder_options=parse_options(args.builder_opt),
+        encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=not args.no_curriculum,
         imitation=not args.no_imitation, imitation_share=args.imitation_share)
     path = run_training(settings, progress=not args.quiet)

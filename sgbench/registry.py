@@ -14,6 +14,7 @@ Unknown names fail with the list of valid ones.
 from __future__ import annotations
 
 import importlib
+import json
 import inspect
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -132,3 +133,18 @@ class Registry(Generic[T]):
     def __contains__(self, name: str) -> bool:
         self._load_entry_points()
         return name in self._entries
+
+
+def parse_options(pairs: list[str] | None) -> dict[str, Any]:
+    """Plugin options from the command line (``--builder-opt``, ``--encoder-opt``, ``--agent-opt``):
+    ``["miss_prob=0.2", "labels=true"]`` -> ``{"miss_prob": 0.2, "labels": True}`` (JSON values, else strings)."""
+    options: dict[str, Any] = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ValueError(f"option {pair!r} is not of the form key=value")
+        try:
+            options[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key.strip()] = value
+    return options

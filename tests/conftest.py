@@ -5,6 +5,18 @@ import pytest
 os.environ.setdefault("LP_NUM_THREADS", "1")
 
 
+@pytest.fixture
+def scratch_registries(monkeypatch):
+    """Plugins a test registers are gone after it: other tests see only the real ones."""
+    from sgbench.agents import AGENTS
+    from sgbench.builders import BUILDERS
+    from sgbench.encoders import ENCODERS
+    from sgbench.text import TEXT_ENCODERS
+
+    for registry in (AGENTS, BUILDERS, ENCODERS, TEXT_ENCODERS):
+        monkeypatch.setattr(registry, "_entries", dict(registry._entries))
+
+
 @pytest.fixture(scope="session")
 def make_env():
     """Build NavigationGymEnvs, closed at the end of the session (one render device per process)."""

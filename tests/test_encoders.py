@@ -72,7 +72,7 @@ def test_attention_is_robot_relative_and_trainable(two_wall_graph):
     (lambda self, n, m, g, p: torch.zeros(n.shape[0], 8, dtype=torch.float64), "expected float32 output, got torch.float64"),
     (lambda self, n, m, g, p: n[:, :, :8].numpy(), "must return a torch.Tensor"),
 ])
-def test_encoder_output_is_validated(forward, message):
+def test_encoder_output_is_validated(forward, message, scratch_registries):
     cls = type("BadEncoder", (torch.nn.Module,), {
         "__init__": lambda self, text_dim: (torch.nn.Module.__init__(self), setattr(self, "output_dim", 8))[0],
         "forward": forward, "__doc__": "A broken encoder."})
@@ -81,7 +81,7 @@ def test_encoder_output_is_validated(forward, message):
         make_encoder("bad-test-encoder", TEXT.dim)
 
 
-def test_encoder_must_be_a_module_with_output_dim():
+def test_encoder_must_be_a_module_with_output_dim(scratch_registries):
     class NotModule:
         """Not a module."""
         def __init__(self, text_dim):

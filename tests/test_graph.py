@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sgbench.builders import (BUILDERS, GraphCache, PluginError, SceneView, build_graph, make_builder,
-                              parse_builder_options)
+from sgbench.builders import BUILDERS, GraphCache, PluginError, SceneView, build_graph, make_builder
 from sgbench.graph import Node, SceneGraph
+from sgbench.registry import parse_options
 from sgbench.sim.tasks import get_task_spec
 from sgbench.text import make_text_encoder
 
@@ -38,7 +38,7 @@ def test_ground_truth_graph_layout_and_relations():
 
 def test_noisy_builder_is_seeded_and_parameterised():
     v = view()
-    noisy = make_builder("noisy", **parse_builder_options(["miss_prob=0.3", "center_std=0.2"]))
+    noisy = make_builder("noisy", **parse_options(["miss_prob=0.3", "center_std=0.2"]))
     assert noisy.miss_prob == 0.3 and noisy.center_std == 0.2
     a = build_graph(v, noisy, TEXT, seed=1, cache=None)
     b = build_graph(v, noisy, TEXT, seed=1, cache=None)
@@ -66,8 +66,8 @@ def test_bad_builder_options_are_clear():
     with pytest.raises(ValueError, match="miss_prob must be in \\[0, 1\\]"):
         make_builder("noisy", miss_prob=2)
     with pytest.raises(ValueError, match="not of the form key=value"):
-        parse_builder_options(["miss_prob"])
-    assert parse_builder_options(["a=1", "b=x", "c=true"]) == {"a": 1, "b": "x", "c": True}
+        parse_options(["miss_prob"])
+    assert parse_options(["a=1", "b=x", "c=true"]) == {"a": 1, "b": "x", "c": True}
 
 
 def test_cache_never_builds_twice():
@@ -99,7 +99,7 @@ def test_cache_never_builds_twice():
     (lambda te: SceneGraph([Node("x", [np.nan, 0, 0], [1, 1, 1], te.encode(["x"])[0])]), "center has NaN/inf"),
     (lambda te: SceneGraph([Node("x", [0, 0, 0], [0, 1, 1], te.encode(["x"])[0])]), "extent must be positive"),
 ])
-def test_builder_output_is_validated(bad, message):
+def test_builder_output_is_validated(bad, message, scratch_registries):
     class Bad:
         """A broken plugin."""
         stochastic = False
@@ -112,7 +112,7 @@ def test_builder_output_is_validated(bad, message):
         build_graph(view(), make_builder("bad-test-builder"), TEXT, cache=None)
 
 
-def test_builder_without_build_method():
+def test_builder_without_build_method(scratch_registries):
     class NoBuild:
         """No build method."""
 

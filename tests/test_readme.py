@@ -15,7 +15,7 @@ def _block(marker: str) -> str:
     return match.group(1)
 
 
-def test_custom_encoder_example_runs_and_is_short():
+def test_custom_encoder_example_runs_and_is_short(scratch_registries):
     code = _block("<!-- example: custom-encoder")
     assert len(code.strip().splitlines()) < 30
     scope: dict = {}
@@ -31,9 +31,10 @@ def test_custom_encoder_example_runs_and_is_short():
     assert torch.allclose(out[0, :3], torch.tensor([2.0, 0.0, 1.0]), atol=1e-5)
 
 
-def test_sb3_example_builds_a_model(make_env):
-    code = _block("`sgbench.wrappers.SceneGraphObservation` (which adds the episode's graph)")
+def test_sb3_example_builds_a_model(make_env, scratch_registries):
     scope: dict = {}
+    exec(compile(_block("<!-- example: custom-encoder"), "README.md", "exec"), scope)  # registers nearest-node
+    code = _block("`sgbench.wrappers.SceneGraphObservation` (which adds the episode's graph)")
     exec(compile(code, "README.md", "exec"), scope)
     model = scope["model"]
     obs, _ = scope["env"].reset(seed=0)

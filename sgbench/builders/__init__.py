@@ -69,20 +69,6 @@ class SceneView:
         return (self.spec.content_hash, self.target_index, self.chair_config)
 
 
-def parse_builder_options(pairs: list[str] | None) -> dict[str, Any]:
-    """``["miss_prob=0.2", "labels=true"]`` -> ``{"miss_prob": 0.2, "labels": True}`` (JSON values, else strings)."""
-    options: dict[str, Any] = {}
-    for pair in pairs or []:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise ValueError(f"builder option {pair!r} is not of the form key=value")
-        try:
-            options[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
-            options[key.strip()] = value
-    return options
-
-
 def make_builder(name: str, **options):
     """Build the builder registered as ``name`` (or ``module:attr``) with ``options``.
 
