@@ -142,12 +142,27 @@ def _cmd_bench(args) -> int:
         from sgbench.bench.eval import bench_eval
         from sgbench.evaluate import EvalConfig
 
-        config = EvalConfig(task=args.task, agent=args.agent, builder=args.builder, encoder=args.encoder,
+        config = EvalConfig(task=args.task, agent=args.agent, builder=args.builder, encoder=args.encoder or "none",
                             text_encoder=args.text_encoder, track=args.track, checkpoint=args.checkpoint)
         r = bench_eval(config, episodes=args.episodes)
         print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track), {r['episodes']} episodes, "
               f"{r['steps']} steps in {r['wall_s']:.1f} s: {r['episodes_per_s']:.2f} episodes/s, "
               f"{r['steps_per_s']:.0f} steps/s")
+        for part, share in r["share"].items():
+            print(f"  {part:11s} {100 * share:5.1f}%")
+        if args.json:
+            Path(args.json).write_text(json.dumps(r, indent=2))
+        return 0
+    if args.what == "train":
+        from sgbench.bench.train import bench_train
+
+        say = (lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else (lambda m: None)
+        r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
+                        text_encoder=args.text_encoder, progress=say)
+        print(f"sgbench bench train: sac-cirl on {r['task']} ({r['encoder']} encoder, {r['features']} features), "
+              f"{r['steps']} steps, one process")
+        print(f"  sac-cirl {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
+              f"ratio {r['ratio']:.2f}")
         for part, share in r["share"].items():
             print(f"  {part:11s} {100 * share:5.1f}%")
         if args.json:
@@ -291,7 +306,7 @@ def _eval_config(args):
         encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         agent_options=parse_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
-        backend=args.backend, video=args.video)
+        backend=args.backend, video=args.video, retrain=args.retrain)
 
 
 def _cmd_evaluate(args) -> int:
@@ -334,7 +349,8 @@ def _cmd_train(args) -> int:
         task=args.task, builder=args.builder, builder_options=parse_options(args.builder_opt),
         encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=not args.no_curriculum,
-        imitation=not args.no_imitation, imitation_share=args.imitation_share)
+        imitation=not args.no_imitation, imitation_share=args.imitation_share, shaping=not args.no_shaping,
+        hyper=parse_options(args.hyper))
     path = run_training(settings, progress=not args.quiet)
     print(f"checkpoint: {path}")
     return 0
@@ -400,6 +416,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/eval")
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
+    p.add_argument("--retrain", action="store_true",
+                   help="train even where baselines/checkpoints/ ships a checkpoint for this configuration")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_evaluate)
 
@@ -418,6 +436,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-curriculum", action="store_true", help="the task's own start distribution")
     p.add_argument("--no-imitation", action="store_true", help="no control-module demonstrations")
     p.add_argument("--imitation-share", type=float, default=None, help="share of demonstration episodes (0.3)")
+    p.add_argument("--no-shaping", action="store_true",
+                   help="train on the paper's reward alone (no progress shaping, see sgbench/shaping.py)")
+    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a [hyper] value of baselines/sac-cirl.toml, e.g. bc_weight=0")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_train)
 
@@ -448,7 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("bench", help="benchmarks of the hot paths")
-    p.add_argument("what", choices=["env", "graph", "eval"])
+    p.add_argument("what", choices=["env", "graph", "eval", "train"])
     p.add_argument("--task", default="pole")
     p.add_argument("--camera-size", type=int, default=64)
     p.add_argument("--steps", type=int, default=2000)
@@ -457,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph, eval) text encoder")
     p.add_argument("--agent", default="oracle", help="(eval) agent")
     p.add_argument("--builder", default="ground-truth", help="(eval) graph builder")
-    p.add_argument("--encoder", default="none", help="(eval) graph encoder")
+    p.add_argument("--encoder", default=None, help="(eval, train) graph encoder (default: none for eval, scene for train)")
     p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) track")
     p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
     p.add_argument("--episodes", type=int, default=20, help="(eval) episodes to play")

@@ -179,7 +179,7 @@ class CurriculumWrapper(gym.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self._return += float(reward)
+        self._return += float(info.get("task_reward", reward))  # the paper's reward, not a training-only shaping
         self._length += 1
         if terminated or truncated:
             demo = bool(info.get("demo", False))

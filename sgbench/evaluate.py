@@ -46,6 +46,8 @@ class EvalConfig:
     out: str = "runs/eval"
     backend: str = "local"
     video: int = 0
+    retrain: bool = False
+    """Train a trainable agent even where ``baselines/checkpoints/`` ships a checkpoint for it."""
 
 
 def code_version() -> str:

@@ -28,7 +28,6 @@ import math
 import pickle
 import random
 import time
-import tomllib
 import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -41,6 +40,7 @@ from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 
 from sgbench.curriculum import Curriculum, CurriculumConfig, CurriculumWrapper
+from sgbench.sim.spec import tomllib
 from sgbench.text import DEFAULT_TEXT_ENCODER
 
 BASELINE_FILE = Path(__file__).resolve().parents[1] / "baselines" / "sac-cirl.toml"
@@ -200,8 +200,18 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
         real = np.flatnonzero(masks.any(axis=0))
         return int(real[-1]) + 1 if len(real) else 1
 
-    def _get_samples(self, batch_inds, env=None):
-        env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
+    def sample_demonstrations(self, batch_size: int, env=None):
+        """A batch of demonstration transitions (uniformly, with replacement), or None if there are none."""
+        demo = np.flatnonzero(self.is_demo[: self.size()].any(axis=1))
+        if demo.size == 0:
+            return None
+        return self._get_samples(demo[np.random.randint(0, demo.size, size=batch_size)], env=env, demos_only=True)
+
+    def _get_samples(self, batch_inds, env=None, demos_only: bool = False):
+        if demos_only:  # the first env whose transition at each index is a demonstration
+            env_indices = np.argmax(self.is_demo[batch_inds], axis=1)
+        else:
+            env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
         obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.observations.items()}
         next_obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.next_observations.items()}
         ids, next_ids = self.graph_ids[batch_inds, env_indices], self.next_graph_ids[batch_inds, env_indices]
@@ -224,7 +234,50 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
 
 
 class CirlSAC(SAC):
-    """SAC that stores the executed (expert) action of demonstration steps in the replay buffer."""
+    """SAC that stores the executed (expert) action of demonstration steps in the replay buffer.
+
+    With ``bc_weight`` > 0 every SAC gradient step is followed by one behaviour-cloning
+    step of the actor on a batch of demonstration transitions, with the Q-filter of Nair
+    et al. (2018, "Overcoming exploration in reinforcement learning with
+    demonstrations"): the squared error between the actor's deterministic action and the
+    expert's counts only where the critic rates the expert's action at least as high as
+    the actor's own. ``bc_weight`` = 0 (the default) is the paper's method: demonstrations
+    reach the policy only through the shared replay buffer.
+    """
+
+    bc_weight: float = 0.0
+
+    def set_parameters(self, load_path_or_dict, exact_match: bool = True, device="auto") -> None:
+        # an exported checkpoint (export_checkpoint) holds the policy's weights but no optimizer state
+        if isinstance(load_path_or_dict, dict) and "actor.optimizer" not in load_path_or_dict:
+            exact_match = False
+        super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        super().train(gradient_steps, batch_size)
+        if self.bc_weight > 0:
+            for _ in range(gradient_steps):
+                self._behaviour_cloning_step(batch_size)
+
+    def _behaviour_cloning_step(self, batch_size: int) -> None:
+        import torch as th
+
+        data = self.replay_buffer.sample_demonstrations(batch_size, env=self._vec_normalize_env)
+        if data is None:
+            return
+        with th.no_grad():
+            own = self.actor(data.observations, deterministic=True)
+            q_expert = th.cat(self.critic(data.observations, data.actions), dim=1).min(dim=1).values
+            q_own = th.cat(self.critic(data.observations, own), dim=1).min(dim=1).values
+            keep = (q_expert >= q_own).float()
+        mean = self.actor(data.observations, deterministic=True)
+        error = ((mean - data.actions) ** 2).sum(dim=1)
+        loss = self.bc_weight * (keep * error).sum() / keep.sum().clamp(min=1.0)
+        self.actor.optimizer.zero_grad()
+        loss.backward()
+        self.actor.optimizer.step()
+        self.logger.record("train/bc_loss", float(loss.detach()))
+        self.logger.record("train/bc_kept", float(keep.mean()))
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
         buffer_action = np.array(buffer_action, copy=True)
@@ -251,6 +304,8 @@ class TrainSettings:
     curriculum: bool = True
     imitation: bool = True
     imitation_share: float | None = None
+    shaping: bool = True
+    """Train on the paper's reward plus :mod:`sgbench.shaping`'s progress term (weights in ``[hyper]``)."""
     hyper: dict = field(default_factory=dict)
     """Overrides of the ``[hyper]`` table of ``baselines/sac-cirl.toml``."""
     curriculum_options: dict = field(default_factory=dict)
@@ -281,15 +336,27 @@ def standard_budget(task: str) -> int:
     return int(budgets[name])
 
 
+def expert_options(hyper: dict) -> dict:
+    """The control module's :class:`sgbench.agents.oracle.OracleAgent` options from the ``[hyper]`` table."""
+    return dict(speed=float(hyper.get("expert_speed", 0.6)),
+                follower_options=dict(turn_gain=float(hyper.get("expert_turn_gain", 3.0)),
+                                      slowdown_distance=float(hyper.get("expert_slowdown_distance", 0.4))))
+
+
 def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0):
     from sgbench.sim.gym_env import NavigationGymEnv
     from sgbench.wrappers import SceneGraphObservation
 
     env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder)
+    distance_weight, angle_weight = float(hyper.get("shaping_distance", 0.0)), float(hyper.get("shaping_angle", 0.0))
+    if settings.shaping and (distance_weight > 0 or angle_weight > 0):
+        from sgbench.shaping import ProgressShaping
+
+        env = ProgressShaping(env, distance_weight=distance_weight, angle_weight=angle_weight)
     env = SceneGraphObservation(env, builder=settings.builder, builder_options=settings.builder_options)
-    share = float(settings.imitation_share if settings.imitation_share is not None else hyper["imitation_share"])
+    share = float(hyper["imitation_share"])
     env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
-                           expert_options={"speed": float(hyper.get("expert_speed", 0.6))})
+                           expert_options=expert_options(hyper))
     return CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
 
 
@@ -323,6 +390,58 @@ def _save_checkpoint(model, path: Path, meta: dict) -> Path:
     model.save(path)
     sidecar_path(path).write_text(json.dumps(meta, indent=2, sort_keys=True))
     return path
+
+
+SHIPPED_DIR = BASELINE_FILE.parent / "checkpoints"
+"""Where the repository ships trained checkpoints (``baselines/checkpoints/<run name>/model.zip``)."""
+
+
+def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
+    """Write ``checkpoint`` (a final ``model.zip``) to ``out_dir/model.zip`` with the policy's
+    weights only (no optimizer state, a third of the size), its sidecar and its training plots.
+
+    The result evaluates exactly like the original (acting reads the actor only); it
+    cannot resume training. This is how ``baselines/checkpoints/`` is written.
+    """
+    import shutil
+
+    src = Path(checkpoint)
+    meta = read_sidecar(src)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model = CirlSAC.load(src, device="cpu")
+    model._get_torch_save_params = lambda: (["policy"], [])  # the weights, without optimizers
+    dst = out / "model.zip"
+    model.save(dst)
+    sidecar_path(dst).write_text(json.dumps(dict(meta, exported_from=str(src)), indent=2, sort_keys=True))
+    for name in ("episodes.csv", "curriculum.png", "success.png"):
+        if (src.parent / name).exists():
+            shutil.copy2(src.parent / name, out / name)
+    return dst
+
+
+def shipped_checkpoint(settings: "TrainSettings", budget: int) -> Path | None:
+    """The checkpoint shipped in :data:`SHIPPED_DIR` for these settings and budget, or None.
+
+    It must have been trained with the same identity (task, track, builder, encoder, text
+    encoder and their options), seed, switches, number of steps and the hyper-parameters
+    and curriculum of today's ``baselines/sac-cirl.toml``: a checkpoint made under other
+    settings is not used.
+    """
+    path = SHIPPED_DIR / settings.run_dir().name / "model.zip"
+    if not path.exists():
+        return None
+    meta = read_sidecar(path)
+    try:
+        check_identity(meta, settings.identity(), f"shipped checkpoint {path}")
+    except ValueError:
+        return None
+    hyper, cur = _hyper(settings)
+    same = (meta.get("seed") == settings.seed and meta.get("steps_done") == budget
+            and meta.get("curriculum") == settings.curriculum and meta.get("imitation") == settings.imitation
+            and meta.get("shaping") == settings.shaping and meta.get("hyper") == hyper
+            and meta.get("curriculum_config") == asdict(cur))
+    return path if same else None
 
 
 def _rng_state() -> dict:
@@ -417,6 +536,8 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
     if unknown:
         raise ValueError(f"unknown sac-cirl hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
     hyper.update(settings.hyper)
+    if settings.imitation_share is not None:
+        hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
     return hyper, cur
 
@@ -445,7 +566,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     resume_dir = run_dir / "resume"
     meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=PROTOCOL_VERSION, agent="sac-cirl",
                 seed=settings.seed, budget=budget, curriculum=settings.curriculum, imitation=settings.imitation,
-                hyper=hyper, curriculum_config=asdict(cur_config))
+                shaping=settings.shaping, hyper=hyper, curriculum_config=asdict(cur_config))
     if final.exists():
         done = read_sidecar(final)
         check_identity(done, identity, f"checkpoint {final}")
@@ -460,8 +581,8 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         with state_path.open("rb") as f:
             state = pickle.load(f)
         check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
-        for key in ("seed", "curriculum", "imitation"):
-            if state["meta"][key] != meta[key]:
+        for key in ("seed", "curriculum", "imitation", "shaping", "hyper"):
+            if state["meta"].get(key) != meta[key]:
                 raise ValueError(f"resume checkpoint {resume_dir} has {key}={state['meta'][key]!r}, this run "
                                  f"{meta[key]!r}: use another --out or delete it")
         if curriculum is not None:
@@ -488,8 +609,10 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
                         buffer_size=int(hyper["buffer_size"]), learning_starts=int(hyper["learning_starts"]),
                         batch_size=int(hyper["batch_size"]), tau=float(hyper["tau"]), gamma=float(hyper["gamma"]),
                         train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
-                        ent_coef=hyper["ent_coef"], replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
+                        ent_coef=hyper["ent_coef"], target_entropy=hyper.get("target_entropy", "auto"),
+                        replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
                         seed=settings.seed, device="cpu", verbose=0)
+        model.bc_weight = float(hyper.get("bc_weight", 0.0))
         steps_done = 0
         _truncate_csv(run_dir / "episodes.csv", 0)
     model.set_logger(sb3_logger)

@@ -26,15 +26,32 @@ def two_wall_graph():
 
 
 def test_target_encoder_returns_the_most_similar_node(two_wall_graph):
-    enc = make_encoder("target", TEXT.dim)
+    enc = make_encoder("target", TEXT.dim, frame="map")
     out = enc(*batch(two_wall_graph, "bowl"))
     bowl = two_wall_graph.tags().index("bowl")
     np.testing.assert_allclose(out[0].numpy(), two_wall_graph.to_tensor()[bowl])
     assert enc.output_dim == 6 + TEXT.dim
 
 
+def test_robot_frame_gives_the_centre_relative_to_the_robot(two_wall_graph):
+    row = two_wall_graph.to_tensor()[two_wall_graph.tags().index("bowl")]
+    x, y, yaw = 2.0, 4.0, np.pi / 2  # facing north (+y)
+    out = make_encoder("target", TEXT.dim)(*batch(two_wall_graph, "bowl", pose=(x, y, yaw)))[0].numpy()
+    dx, dy = row[3] - x, row[4] - y
+    np.testing.assert_allclose(out[3:6], [dy, -dx, row[5]], atol=1e-5)  # forward = north, left = west
+    np.testing.assert_allclose(out[:3], row[:3])
+    np.testing.assert_allclose(out[6:], row[6:])
+    # scene pooling in the robot frame is the map-frame pooling seen from the robot
+    nodes, mask, goal, pose = batch(two_wall_graph, "go to the bowl", pose=(x, y, yaw))
+    robot = make_encoder("scene", TEXT.dim)(nodes, mask, goal, pose)[0].numpy()
+    world = make_encoder("scene", TEXT.dim, frame="map")(nodes, mask, goal, pose)[0].numpy()
+    np.testing.assert_allclose(robot[3:5], [world[4] - y, -(world[3] - x)], atol=1e-4)
+    with pytest.raises(ValueError, match="frame"):
+        make_encoder("scene", TEXT.dim, frame="camera")
+
+
 def test_scene_encoder_pools_by_similarity(two_wall_graph):
-    enc = make_encoder("scene", TEXT.dim)
+    enc = make_encoder("scene", TEXT.dim, frame="map")
     nodes, mask, goal, pose = batch(two_wall_graph, "go to the bowl on the table by the yellow wall")
     out = enc(nodes, mask, goal, pose)[0].numpy()
     emb = two_wall_graph.to_tensor()[:, 6:]
@@ -108,3 +125,31 @@ def test_learnable_encoder_trains_inside_sac(make_env):
     before = [p.detach().clone() for p in encoder.parameters()]
     model.learn(80)
     assert any(not torch.equal(a, b) for a, b in zip(before, encoder.parameters()))
+
+
+def test_extractor_reuses_a_parameter_free_encoding_only_for_the_same_tensors(make_env, monkeypatch):
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.wrappers import SceneGraphObservation
+
+    env = SceneGraphObservation(make_env("pole"))
+    obs, _ = env.reset(seed=0)
+    calls = []
+    for name, static in (("scene", True), ("attention", False)):
+        ext = SceneGraphExtractor(env.observation_space, encoder=name)
+        real = ext.graph_encoder.forward
+        monkeypatch.setattr(ext.graph_encoder, "forward", lambda *a, real=real: calls.append(1) or real(*a))
+        batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
+        first = ext(batch)
+        calls.clear()
+        again = ext(batch)
+        assert len(calls) == (0 if static else 1)
+        torch.testing.assert_close(first, again)
+        other = {k: v.clone() for k, v in batch.items()}
+        other["pose"][0, 2] += 1.0  # another batch: encoded anew, and the output follows it
+        calls.clear()
+        moved = ext(other)
+        assert len(calls) == 1 and not torch.allclose(moved, first)
+        batch["pose"].add_(0.5)  # changed in place: not reused
+        calls.clear()
+        ext(batch)
+        assert len(calls) == 1

@@ -95,6 +95,25 @@ def test_simplify_does_not_shortcut_through_obstacles():
     assert plan.clearance(sample_polyline(path, 0.05)).min() > ROBOT_RADIUS
 
 
+def test_finish_in_sight_drives_straight_at_the_target_where_the_line_is_clear():
+    plan = FloorPlan((8.0, 6.0), (Footprint("box", (4.0, 2.5), half_extent=(0.1, 2.5)),))
+    planner = GridPlanner(plan, [((7.0, 1.0), 0.5)])
+    # open space: one straight segment that ends on the goal circle, on the line to the target
+    open_path = planner.path((6.0, 4.0), 0)
+    direct = planner.finish_in_sight(open_path, 0)
+    assert len(direct) == 2 and np.allclose(direct[0], (6.0, 4.0))
+    assert np.linalg.norm(direct[1] - (7.0, 1.0)) == pytest.approx(0.5)
+    heading = np.subtract((7.0, 1.0), (6.0, 4.0))
+    assert abs(np.cross(direct[1] - direct[0], heading)) < 1e-9  # collinear with the target
+    # behind the wall: the path goes round it first and is cut at the first waypoint that sees the goal
+    around = planner.path((1.0, 1.0), 0)
+    cut = planner.finish_in_sight(around, 0)
+    assert 2 <= len(cut) <= len(around) + 1 and polyline_length(cut) <= polyline_length(around) + 1e-9
+    np.testing.assert_allclose(cut[:-1], around[: len(cut) - 1])
+    assert plan.clearance(sample_polyline(cut, 0.05)).min() >= ROBOT_RADIUS + 0.05 - 1e-6
+    assert np.linalg.norm(cut[-1] - (7.0, 1.0)) <= 0.5 + 1e-9
+
+
 def test_wall_rings_cost_extra():
     planner = GridPlanner(FloorPlan((4.0, 4.0), ()), [((2.0, 2.0), 0.3)])
     assert planner.ring[planner.free].min() == 0 and planner.ring.max() == 3

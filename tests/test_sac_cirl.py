@@ -184,7 +184,7 @@ def trained(tmp_path_factory):
 
 
 def test_training_writes_checkpoint_logs_and_plots(trained):
-    from sgbench.train import read_sidecar
+    from sgbench.train import load_baseline, read_sidecar
 
     settings, path = trained
     run = settings.run_dir()
@@ -197,7 +197,7 @@ def test_training_writes_checkpoint_logs_and_plots(trained):
     rows = list(csv.DictReader((run / "episodes.csv").open()))
     assert rows and set(rows[0]) >= {"episode", "level_R", "level_phi", "demo", "success", "time_out", "return"}
     assert [int(r["episode"]) for r in rows] == list(range(len(rows)))
-    assert float(rows[0]["level_R"]) == 1.25
+    assert float(rows[0]["level_R"]) == load_baseline()["curriculum"]["r_start"]
 
 
 def test_training_resumes_from_the_last_checkpoint(trained):
@@ -292,3 +292,81 @@ def test_evaluate_without_a_checkpoint_trains_under_the_given_budget(tmp_path):
     assert (frame["standard_budget"] > 300).all()  # a non-standard budget is recorded as such
     checkpoint = frame["checkpoint"].iloc[0]
     assert checkpoint and (tmp_path / "ev" / "checkpoints").exists()
+
+
+# ---------------------------------------------------------------------------- behaviour cloning, shipped checkpoints
+def test_behaviour_cloning_pulls_the_actor_towards_demonstrations_the_critic_prefers():
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5)
+    hyper, cur = _hyper(settings)
+    env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
+    model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
+                    replay_buffer_class=SceneGraphReplayBuffer, seed=0, device="cpu",
+                    policy_kwargs=dict(features_extractor_class=SceneGraphExtractor, net_arch=[16, 16],
+                                       features_extractor_kwargs=dict(encoder="scene")))
+    model.learn(200)
+    buf = model.replay_buffer
+    assert buf.is_demo[: buf.size()].any() and not buf.is_demo[: buf.size()].all()
+    batch = buf.sample_demonstrations(64)
+    demo_rows = {tuple(r) for r in buf.actions[: buf.size(), 0][buf.is_demo[: buf.size(), 0]].round(5)}
+    assert all(tuple(a) in demo_rows for a in batch.actions.numpy().round(5))  # demonstrations only
+
+    def error():
+        with torch.no_grad():
+            return float(((model.actor(batch.observations, deterministic=True) - batch.actions) ** 2).mean())
+
+    buf.sample_demonstrations = lambda n, env=None: batch  # one fixed batch, rated by a stub critic:
+    model.critic.forward = lambda obs, actions: (-((actions - batch.actions) ** 2).sum(1, keepdim=True),) * 2
+    before = error()
+    model.bc_weight = 1.0
+    for group in model.actor.optimizer.param_groups:  # a quicker learner than the default 3e-4
+        group["lr"] = 3e-3
+    for _ in range(100):  # the expert's actions score highest: the Q-filter keeps them all
+        model._behaviour_cloning_step(64)
+    assert error() < 0.5 * before
+    assert model.logger.name_to_value["train/bc_kept"] == 1.0
+    # a critic that rates the actor's own actions higher filters every demonstration out
+    model.critic.forward = lambda obs, actions: (((actions - batch.actions) ** 2).sum(1, keepdim=True),) * 2
+    model._behaviour_cloning_step(64)
+    assert model.logger.name_to_value["train/bc_kept"] == 0.0 and model.logger.name_to_value["train/bc_loss"] == 0.0
+    env.close()
+
+
+def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
+    from sgbench.train import CirlSAC, export_checkpoint, read_sidecar
+
+    settings, path = trained
+    out = export_checkpoint(path, tmp_path / "shipped")
+    assert out.stat().st_size < 0.6 * (settings.run_dir() / "model.zip").stat().st_size
+    assert read_sidecar(out)["steps_done"] == read_sidecar(path)["steps_done"]
+    assert (tmp_path / "shipped" / "curriculum.png").exists()
+    a, b = CirlSAC.load(path, device="cpu"), CirlSAC.load(out, device="cpu")
+    obs = {k: np.stack([s.sample() for _ in range(5)]) for k, s in a.observation_space.spaces.items()}
+    np.testing.assert_array_equal(a.predict(obs, deterministic=True)[0], b.predict(obs, deterministic=True)[0])
+
+
+def test_evaluate_uses_a_shipped_checkpoint_only_for_its_own_configuration(trained, tmp_path, monkeypatch):
+    import sgbench.train as train
+    from sgbench.evaluate import EvalConfig, evaluate
+
+    settings, path = trained
+    monkeypatch.setattr(train, "SHIPPED_DIR", tmp_path / "shipped")
+    shipped = train.export_checkpoint(path, tmp_path / "shipped" / settings.run_dir().name)
+    steps = train.read_sidecar(shipped)["steps_done"]  # 300, or more once the resume test has extended the run
+    assert train.shipped_checkpoint(settings, steps) == shipped
+    # trained with other hyper-parameters than baselines/sac-cirl.toml's: not used for the toml's settings
+    assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "hyper": {}}), steps) is None
+    real = train.load_baseline
+    monkeypatch.setattr(train, "load_baseline", lambda *a: {**real(*a), "hyper": {**real(*a)["hyper"], **TINY}})
+    assert train.shipped_checkpoint(settings, steps + 100) is None  # another budget
+    assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "seed": 1}), steps) is None
+    assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "imitation": False}), steps) is None
+    config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", budget=steps,
+                        episodes=2, out=str(tmp_path / "ev"))
+    frame = evaluate(config, progress=False, log=lambda m: None)
+    assert set(frame["checkpoint"]) == {str(shipped)} and not (tmp_path / "ev" / "checkpoints").exists()

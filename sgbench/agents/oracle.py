@@ -40,12 +40,13 @@ class OracleAgent:
     """
 
     def __init__(self, env, seed: int = 0, speed: float = 0.6, lookahead: float = 0.35,
-                 goal_margin: float = DEFAULT_GOAL_MARGIN, planner_options: dict | None = None,
-                 follower_options: dict | None = None):
+                 goal_margin: float = DEFAULT_GOAL_MARGIN, finish_in_sight: bool = True,
+                 planner_options: dict | None = None, follower_options: dict | None = None):
         self.env = env.unwrapped
         self.speed = float(speed)
         self.lookahead = float(lookahead)
         self.goal_margin = float(goal_margin)
+        self.finish_in_sight = bool(finish_in_sight)
         self.planner_options = dict(planner_options or {})
         self.follower_options = dict(follower_options or {})
         self.planner = None
@@ -64,6 +65,8 @@ class OracleAgent:
         start = np.asarray(obs["pose"], dtype=np.float64)[:2]
         try:
             self.path = self.planner.path(start, int(info["target_index"]))
+            if self.finish_in_sight:
+                self.path = self.planner.finish_in_sight(self.path, int(info["target_index"]))
             self.plan_error = None
         except PlanningError as exc:  # the episode still runs: the oracle turns to the target and waits
             self.path, self.plan_error = None, str(exc)

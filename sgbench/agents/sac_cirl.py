@@ -6,7 +6,7 @@ import numpy as np
 
 from sgbench.agents import register_agent
 
-TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share")
+TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share", "shaping")
 """``agent_options`` keys that only training reads (``--agent-opt curriculum=false``)."""
 
 
@@ -22,7 +22,7 @@ def _settings(config, seed: int, budget: int | None, out_dir):
                          text_encoder=config.text_encoder, track=config.track, seed=int(seed), budget=budget,
                          out=str(out_dir), curriculum=bool(options.get("curriculum", True)),
                          imitation=bool(options.get("imitation", True)),
-                         imitation_share=options.get("imitation_share"))
+                         imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)))
 
 
 @register_agent("sac-cirl")
@@ -74,9 +74,16 @@ class SacCirlAgent:
 
     @classmethod
     def train(cls, config, seed: int, budget: int, out_dir) -> str:
-        from sgbench.train import run_training
+        """The shipped checkpoint of ``baselines/checkpoints/`` for this configuration, seed and
+        budget if there is one (unless ``config.retrain``), else a new (or resumed) training run."""
+        from sgbench.train import run_training, shipped_checkpoint
 
-        return run_training(_settings(config, seed, budget, out_dir))
+        settings = _settings(config, seed, budget, out_dir)
+        shipped = None if getattr(config, "retrain", False) else shipped_checkpoint(settings, budget)
+        if shipped is not None:
+            print(f"using the shipped checkpoint {shipped} (pass --retrain to train anew)")
+            return str(shipped)
+        return run_training(settings)
 
     @classmethod
     def check_checkpoint(cls, path, config) -> None:

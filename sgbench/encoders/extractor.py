@@ -12,7 +12,10 @@ STATE_KEYS = ("velocity", "pose", "command")
 
 
 class SceneGraphExtractor(BaseFeaturesExtractor):
-    """Features = [velocity (2), pose (3), command embedding (D), graph encoder output].
+    """Features = [velocity (2), pose (x, y, cos yaw, sin yaw: 4), command embedding (D), graph encoder output].
+
+    The yaw enters as its cosine and sine, which are continuous where the angle wraps at
+    +-pi (a raw yaw jumps by 2 pi there, between two nearly equal headings).
 
     The graph encoder (``encoder``, a registered name or ``module:attr``) runs inside the
     policy, so a learnable one trains end-to-end with the actor and critic losses.
@@ -35,12 +38,31 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
             raise ValueError(f"graph rows have {node_dim} columns but the command embedding has {text_dim}: "
                              f"expected 6 + {text_dim}; the graph and the command must use one text encoder")
         graph_encoder = make_encoder(encoder, text_dim, **(encoder_options or {}))
-        state_dim = sum(observation_space[k].shape[0] for k in STATE_KEYS)
+        state_dim = sum(observation_space[k].shape[0] for k in STATE_KEYS) + 1  # yaw -> (cos, sin)
         super().__init__(observation_space, features_dim=state_dim + graph_encoder.output_dim)
         self.encoder_name = encoder
         self.graph_encoder = graph_encoder
+        # A parameter-free encoder (none, target, scene) gives the same output for the same input
+        # tensors; SB3's SAC update feeds one batch to this extractor several times (actor on obs
+        # and next obs, critic twice, the Q-filter), so the last two results are kept, keyed by
+        # the identity of the input tensors (held here, so their memory cannot be reused).
+        self._static = not any(True for _ in graph_encoder.parameters())
+        self._memo: list[tuple[tuple, tuple, torch.Tensor]] = []
+
+    def _encode(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        inputs = (observations["graph"], observations["graph_mask"], observations["command"], observations["pose"])
+        if not self._static or torch.is_grad_enabled() and any(t.requires_grad for t in inputs):
+            return self.graph_encoder(*inputs)
+        versions = tuple(t._version for t in inputs)  # in-place changes bump a tensor's version
+        for key, seen, value in self._memo:
+            if seen == versions and all(a is b for a, b in zip(key, inputs)):
+                return value
+        value = self.graph_encoder(*inputs)
+        self._memo = [(inputs, versions, value)] + self._memo[:1]
+        return value
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        graph = self.graph_encoder(observations["graph"], observations["graph_mask"], observations["command"],
-                                   observations["pose"])
-        return torch.cat([observations[k] for k in STATE_KEYS] + [graph], dim=1)
+        graph = self._encode(observations)
+        pose = observations["pose"]
+        pose = torch.cat([pose[:, :2], torch.cos(pose[:, 2:3]), torch.sin(pose[:, 2:3])], dim=1)
+        return torch.cat([observations["velocity"], pose, observations["command"], graph], dim=1)

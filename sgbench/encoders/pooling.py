@@ -7,6 +7,31 @@ from torch import nn
 
 from sgbench.encoders import register_encoder
 
+FRAMES = ("robot", "map")
+
+
+def row_in_frame(rows: torch.Tensor, pose: torch.Tensor, frame: str, present: torch.Tensor) -> torch.Tensor:
+    """Pooled rows (B, 6 + D) with their centre (columns 3:6) in ``frame``.
+
+    ``map`` leaves them as they are; ``robot`` gives (x forward, y left, z) relative to the
+    robot at ``pose`` (B, 3: x, y, yaw), metres. A convex combination of centres commutes
+    with this change of frame, so pooling in the map frame and converting the pooled row is
+    the same as pooling converted nodes (and B rows are cheaper to convert than B x N).
+    Rows with ``present`` (B, 1) = 0 (empty graphs) stay zero.
+    """
+    if frame == "map":
+        return rows
+    dx, dy = rows[:, 3] - pose[:, 0], rows[:, 4] - pose[:, 1]
+    c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
+    local = torch.stack([c * dx + s * dy, -s * dx + c * dy, rows[:, 5]], dim=1) * present
+    return torch.cat([rows[:, :3], local, rows[:, 6:]], dim=1)
+
+
+def _check_frame(frame: str) -> str:
+    if frame not in FRAMES:
+        raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
+    return frame
+
 
 def goal_similarity(nodes: torch.Tensor, mask: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
     """Cosine similarity (B, N) of each node's text embedding (columns 6:) to the goal's."""
@@ -28,18 +53,25 @@ class NoGraph(nn.Module):
 
 @register_encoder("target")
 class TargetNode(nn.Module):
-    """SGN-CIRL (target): the row (extent, centre, embedding) of the node most similar to the goal text."""
+    """SGN-CIRL (target): the row (extent, centre, embedding) of the node most similar to the goal text.
 
-    def __init__(self, text_dim: int):
+    :param frame: ``robot`` (default): the centre relative to the robot, in its frame (x
+        forward, y left, metres), computed from the pose; ``map``: the centre in the map
+        frame, as in the paper, whose observation had no pose. The pooling is the paper's
+        either way; see ``baselines/sac-cirl.toml`` for why the default is ``robot``.
+    """
+
+    def __init__(self, text_dim: int, frame: str = "robot"):
         super().__init__()
         self.output_dim = 6 + text_dim
+        self.frame = _check_frame(frame)
 
     def forward(self, nodes, mask, goal, pose):
         sim = goal_similarity(nodes, mask, goal).masked_fill(mask <= 0, float("-inf"))
         best = sim.argmax(dim=1)
-        row = nodes[torch.arange(nodes.shape[0]), best]
-        has_nodes = (mask.sum(dim=1, keepdim=True) > 0).to(row.dtype)
-        return row * has_nodes
+        has_nodes = (mask.sum(dim=1, keepdim=True) > 0).to(nodes.dtype)
+        row = nodes[torch.arange(nodes.shape[0]), best] * has_nodes
+        return row_in_frame(row, pose, self.frame, has_nodes)
 
 
 @register_encoder("scene")
@@ -48,15 +80,20 @@ class ScenePooling(nn.Module):
 
     Weights are the similarities clipped at 0 and normalised by their sum (uniform where
     every similarity is <= 0); an empty graph pools to zeros.
+
+    :param frame: ``robot`` (default) or ``map``: the frame of the node centres that are
+        pooled (see :class:`TargetNode`).
     """
 
-    def __init__(self, text_dim: int):
+    def __init__(self, text_dim: int, frame: str = "robot"):
         super().__init__()
         self.output_dim = 6 + text_dim
+        self.frame = _check_frame(frame)
 
     def forward(self, nodes, mask, goal, pose):
         w = goal_similarity(nodes, mask, goal).clamp(min=0.0) * mask
         total = w.sum(dim=1, keepdim=True)
         uniform = mask / mask.sum(dim=1, keepdim=True).clamp(min=1.0)
         w = torch.where(total > 1e-8, w / total.clamp(min=1e-8), uniform)
-        return torch.einsum("bn,bnf->bf", w, nodes)
+        has_nodes = (mask.sum(dim=1, keepdim=True) > 0).to(nodes.dtype)
+        return row_in_frame(torch.einsum("bn,bnf->bf", w, nodes), pose, self.frame, has_nodes)

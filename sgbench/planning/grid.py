@@ -219,6 +219,20 @@ class GridPlanner:
         the target's goal region; ``inf`` where blocked or unreachable."""
         return self._dist[self._check_target(target_index)].reshape(self.shape)
 
+    def distance_to_goal(self, xy, target_index: int) -> float:
+        """Cost-to-go (metres times cost factors; plain metres with ``wall_rings=0``) from the
+        point ``xy`` to the target's goal region: the least, over the 5 x 5 cells around ``xy``,
+        of the cell's cost-to-go plus the straight distance to its centre. Continuous as the
+        point moves (unlike a cell lookup) and defined next to obstacles, where the point's own
+        cell may be blocked; ``inf`` if no cell around is reachable."""
+        t = self._check_target(target_index)
+        i, j = self.cell_of(xy)
+        i0, i1 = max(i - 2, 0), min(i + 3, self.shape[0])
+        j0, j1 = max(j - 2, 0), min(j + 3, self.shape[1])
+        field = self._dist[t].reshape(self.shape)[i0:i1, j0:j1]
+        centers = self.centers[i0:i1, j0:j1]
+        return float(np.min(field + np.linalg.norm(centers - np.asarray(xy, dtype=np.float64)[:2], axis=-1)))
+
     def cell_of(self, xy) -> tuple[int, int]:
         """The (i, j) of the cell containing ``xy`` (clipped to the grid)."""
         i = int(np.clip(math.floor(xy[0] / self.resolution), 0, self.shape[0] - 1))
@@ -277,6 +291,35 @@ class GridPlanner:
         :raises PlanningError: the start is not admissible or cannot reach the goal.
         """
         return polyline_length(self.path(start_xy, target_index))
+
+    def finish_in_sight(self, path: np.ndarray, target_index: int, clearance: float | None = None) -> np.ndarray:
+        """``path`` cut at its first waypoint that can drive straight at the target into the goal region.
+
+        From each waypoint in order, the straight line towards the target's centre enters
+        the goal disc at ``radius`` from the centre; the first waypoint whose segment to
+        that entry point keeps ``clearance`` (default ``robot_radius`` + 0.05 m, the start
+        poses' margin) off every obstacle ends the path, followed by the entry point. A
+        robot that drives that last segment arrives facing the target, so the episode
+        succeeds on arrival without a final turn in place; the grid's own goal cell is
+        the nearest one, often beside the line of sight. The result is never longer
+        than ``path``: at worst ``path`` itself (its last point is inside the region).
+
+        :param path: (K, 2) waypoints from :meth:`path`, metres, map frame.
+        :returns: (K', 2) waypoints, K' <= K + 1.
+        """
+        t = self._check_target(target_index)
+        goal = self.goal_regions[t]
+        center = np.asarray(goal.center, dtype=np.float64)
+        need = self.robot_radius + 0.05 if clearance is None else float(clearance)
+        pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        for i, p in enumerate(pts):
+            d = float(np.linalg.norm(center - p))
+            if d <= goal.radius:
+                return pts[: i + 1]
+            entry = center + (p - center) * (goal.radius / d)
+            if self.segment_clearance(p, entry) >= need:
+                return np.vstack([pts[: i + 1], entry])
+        return pts
 
     # ------------------------------------------------------------------ simplification
     def segment_clearance(self, a, b, step: float | None = None) -> float:

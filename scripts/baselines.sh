@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# The leaderboard's baseline grid, from nothing to leaderboard/: every number in it comes from here.
+#
+#   bash scripts/baselines.sh                    # everything (63 sac-cirl runs + oracle + random)
+#   TASKS=pole CONFIGS="ground-truth:scene" SEEDS="0 1 2" bash scripts/baselines.sh
+#
+# Each sac-cirl run (task, builder, encoder, seed) trains under the task's standard budget
+# (baselines/sac-cirl.toml), or takes the shipped checkpoint of baselines/checkpoints/ where one
+# matches, then plays the task's frozen episode set. JOBS runs go side by side (default 2: one
+# per core). Everything resumes: rerun the same command after an interruption and finished
+# trainings and recorded episodes are kept. Records: runs/baselines/<task>/<run>/records.sqlite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SGBENCH=${SGBENCH:-.venv/bin/sgbench}
+TASKS=${TASKS:-"pole two-wall random-chairs"}
+SEEDS=${SEEDS:-"0 1 2"}
+JOBS=${JOBS:-2}
+# the shipped configuration first, then the other graph encoders, the graph-free baseline, noisy graphs
+CONFIGS=${CONFIGS:-"ground-truth:scene ground-truth:target ground-truth:none ground-truth:attention noisy:scene noisy:target noisy:attention"}
+OUT=${OUT:-runs/baselines}
+
+for task in $TASKS; do
+  for agent in oracle random; do
+    "$SGBENCH" evaluate --task "$task" --agent "$agent" --workers "$JOBS" --out "$OUT/$task/$agent" --quiet
+  done
+done
+
+for task in $TASKS; do
+  for config in $CONFIGS; do
+    for seed in $SEEDS; do
+      echo "$task ${config%%:*} ${config##*:} $seed"
+    done
+  done
+done | SGBENCH="$SGBENCH" OUT="$OUT" xargs -P "$JOBS" -L 1 sh -c '
+  log="$OUT/$1/logs/$2-$3-seed$4.log"; mkdir -p "$(dirname "$log")"
+  echo "sac-cirl $1 $2 $3 seed $4 (log: $log)"
+  "$SGBENCH" evaluate --task "$1" --agent sac-cirl --builder "$2" --encoder "$3" --seeds "$4" \
+      --out "$OUT/$1/sac-cirl-$2-$3-seed$4" --quiet > "$log" 2>&1 || { echo "FAILED: see $log"; exit 255; }
+' _
+
+"$SGBENCH" leaderboard "$OUT" --out leaderboard

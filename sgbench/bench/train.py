@@ -1,0 +1,111 @@
+"""``sgbench bench train``: sac-cirl training steps/s, where the time goes, and a bare SB3 SAC beside it.
+
+Runs a short sac-cirl training (the standard settings of ``baselines/sac-cirl.toml``,
+with ``learning_starts`` lowered so that nearly every measured step trains) and times its
+parts by wrapping the callables that do them: environment steps (simulation, graph
+observation, imitation, shaping, curriculum), SAC gradient steps (``SAC.train``: sampling
+the replay buffer, the graph encoder, critic and actor updates) and behaviour-cloning
+steps. In the same run, the bare baseline is stable-baselines3's own SAC with the same
+network, batch, update ratio and feature size on an environment that costs nothing
+(a flat ``Box`` observation): the ratio says what the scene-graph observation, the pooled
+replay buffer, the encoder and the demonstrations cost on top of SB3 itself.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from collections import defaultdict
+
+import gymnasium as gym
+import numpy as np
+
+
+def _timed(fn, bucket: str, totals: dict):
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            totals[bucket] += time.perf_counter() - t0
+    return wrapper
+
+
+class _FreeEnv(gym.Env):
+    """A flat observation of ``dim`` floats and the sac-cirl action space; steps cost nothing."""
+
+    def __init__(self, dim: int, episode_length: int = 40):
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (dim,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self._obs = np.zeros(dim, dtype=np.float32)
+        self._t, self._length = 0, episode_length
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._t = 0
+        return self._obs, {}
+
+    def step(self, action):
+        self._t += 1
+        return self._obs, -0.2, self._t >= self._length, False, {}
+
+
+def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, text_encoder: str | None = None,
+                learning_starts: int = 200, progress=print) -> dict:
+    """Steps/s of sac-cirl training and of the bare SB3 SAC, and sac-cirl's time split (shares of wall time)."""
+    import torch
+    from stable_baselines3 import SAC
+
+    import sgbench.train as train
+    from sgbench.text import DEFAULT_TEXT_ENCODER
+
+    torch.set_num_threads(1)
+    out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
+    settings = train.TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
+                                   budget=steps, out=out, hyper=dict(learning_starts=learning_starts,
+                                                                     checkpoint_every=10 * steps))
+    hyper, _ = train._hyper(settings)
+    totals: dict[str, float] = defaultdict(float)
+    real = (train.CirlSAC.train, train.CirlSAC._behaviour_cloning_step, train.make_env)
+    sac_train = train.SAC.train
+
+    def timed_make_env(*args, **kwargs):
+        env = real[2](*args, **kwargs)
+        env.step = _timed(env.step, "environment", totals)
+        env.reset = _timed(env.reset, "environment", totals)
+        return env
+
+    features = {}
+    try:
+        train.SAC.train = _timed(sac_train, "sac_update", totals)
+        train.CirlSAC._behaviour_cloning_step = _timed(real[1], "bc_update", totals)
+        train.make_env = timed_make_env
+        progress(f"sac-cirl: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
+        t0 = time.perf_counter()
+        path = train.run_training(settings, progress=False, log=lambda m: None)
+        wall = time.perf_counter() - t0
+        model = train.CirlSAC.load(path, device="cpu")
+        features["dim"] = int(model.policy.actor.features_extractor.features_dim)
+        learn_s = totals["environment"] + totals["sac_update"] + totals["bc_update"]
+    finally:
+        train.SAC.train = sac_train
+        train.CirlSAC._behaviour_cloning_step = real[1]
+        train.make_env = real[2]
+        shutil.rmtree(out, ignore_errors=True)
+
+    progress(f"bare SB3 SAC: {steps} steps, {features['dim']} flat features, free environment")
+    bare = SAC("MlpPolicy", _FreeEnv(features["dim"]), learning_rate=float(hyper["learning_rate"]),
+               batch_size=int(hyper["batch_size"]), learning_starts=learning_starts,
+               train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
+               policy_kwargs=dict(net_arch=list(hyper["net_arch"])), seed=0, device="cpu", verbose=0)
+    t0 = time.perf_counter()
+    bare.learn(steps)
+    bare_s = time.perf_counter() - t0
+
+    ours_steps_per_s = steps / learn_s
+    bare_steps_per_s = steps / bare_s
+    return dict(task=task, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
+                steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
+                ratio=ours_steps_per_s / bare_steps_per_s,
+                share={k: totals[k] / learn_s for k in ("environment", "sac_update", "bc_update")})
