@@ -92,8 +92,18 @@ def _cmd_demo(args) -> int:
     print(f"sgbench demo: the standard protocol on task {args.task!r} for agents {', '.join(args.agents)} "
           f"({args.workers} workers); records in {out}/, leaderboard in {out / 'leaderboard'}/")
     for agent in args.agents:
-        evaluate(EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
-                            episodes=args.episodes), progress=not args.quiet)
+        config = EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
+                            episodes=args.episodes)
+        if agent == "sac-cirl":  # the shipped checkpoints only: the demo never trains
+            from sgbench.train import shipped_seeds
+
+            seeds = shipped_seeds(args.task, builder="ground-truth", encoder="scene")
+            if not seeds:
+                print(f"sac-cirl: no checkpoint shipped for {args.task!r} in baselines/checkpoints/; skipped (train "
+                      f"one with `sgbench train --task {args.task}`)")
+                continue
+            config = EvalConfig(**{**config.__dict__, "encoder": "scene", "seeds": tuple(seeds)})
+        evaluate(config, progress=not args.quiet)
     frame = load_records([out])
     write_leaderboard(frame, out / "leaderboard")
     for (version, track, task), table in sorted(leaderboard_tables(frame).items()):
@@ -461,7 +471,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the main job: evaluate the reference agents on a task, print the leaderboard")
     p.add_argument("--task", default="pole")
-    p.add_argument("--agents", nargs="+", default=["oracle", "random"])
+    p.add_argument("--agents", nargs="+", default=["oracle", "random", "sac-cirl"],
+                   help="agents to evaluate; sac-cirl runs its shipped scene-encoder checkpoints (all seeds)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--episodes", type=int, default=None, help="only the first K episodes of the set")
     p.add_argument("--out", default="out/demo")

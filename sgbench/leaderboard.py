@@ -137,6 +137,25 @@ def markdown_table(table: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def write_training_figures(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
+    """One training-curve figure per (task, track, builder, encoder) of trained agents whose
+    run folders (beside each record's checkpoint) hold an ``episodes.csv``."""
+    from sgbench.viz.training import plot_training_runs
+
+    written = []
+    if frame.empty or "checkpoint" not in frame:
+        return written
+    runs = frame.dropna(subset=["checkpoint"]).drop_duplicates("run_id")
+    for (task, track, agent, builder, encoder), g in runs.groupby(["task", "track", "agent", "builder", "encoder"]):
+        folders = {int(r.seed): Path(r.checkpoint).parent for r in g.itertuples()
+                   if (Path(r.checkpoint).parent / "episodes.csv").exists()}
+        if folders:
+            name = f"{task}-{track}-{agent}-{builder}-{encoder}.png"
+            written.append(plot_training_runs(folders, f"{agent} on {task}: {builder} graphs, {encoder} encoder "
+                                                       f"({track} track)", out_dir / name))
+    return written
+
+
 def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
     """Write per-table Markdown, CSV and PNG, the records summary and ``README.md``."""
     out = Path(out_dir)
@@ -162,6 +181,12 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
         path = out / "records-summary.csv"
         _atomic(path, lambda tmp: summary.to_csv(tmp, index=False))
         written.append(path)
+    figures = write_training_figures(frame, out / "training")
+    written += figures
+    if figures:
+        sections.append("## Training curves\n\nCurriculum level and training success of every seed "
+                        "(`episodes.csv` of each training run):\n\n"
+                        + "\n".join(f"![{p.stem}](training/{p.name})" for p in figures) + "\n")
     intro = ("# sgbench leaderboard\n\nSuccess rates (%) on the frozen episode sets of the standard protocol "
              "(`sgbench evaluate`), compiled by `sgbench leaderboard` from the per-episode records. "
              "SR@R is the success rate of the episodes starting R m from the target (the paper's columns); "

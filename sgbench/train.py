@@ -444,6 +444,13 @@ def shipped_checkpoint(settings: "TrainSettings", budget: int) -> Path | None:
     return path if same else None
 
 
+def shipped_seeds(task: str, builder: str = "ground-truth", encoder: str = "scene", max_seed: int = 10) -> list[int]:
+    """The seeds (of 0 .. max_seed - 1) with a usable shipped checkpoint for (task, builder, encoder) at the standard budget."""
+    budget = standard_budget(task)
+    return [seed for seed in range(max_seed)
+            if shipped_checkpoint(TrainSettings(task=task, builder=builder, encoder=encoder, seed=seed), budget)]
+
+
 def _rng_state() -> dict:
     import torch
 

@@ -370,3 +370,30 @@ def test_evaluate_uses_a_shipped_checkpoint_only_for_its_own_configuration(train
                         episodes=2, out=str(tmp_path / "ev"))
     frame = evaluate(config, progress=False, log=lambda m: None)
     assert set(frame["checkpoint"]) == {str(shipped)} and not (tmp_path / "ev" / "checkpoints").exists()
+
+
+def test_demo_evaluates_shipped_checkpoints_and_never_trains(tmp_path, monkeypatch, capsys):
+    import sgbench.train as train
+    from sgbench.cli import main
+
+    monkeypatch.setattr(train, "SHIPPED_DIR", tmp_path / "nothing-shipped")
+    assert train.shipped_seeds("pole") == []
+    out = tmp_path / "demo"
+    assert main(["demo", "--agents", "oracle", "sac-cirl", "--episodes", "2", "--workers", "1", "--out", str(out),
+                 "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "sac-cirl: no checkpoint shipped for 'pole'" in printed and "skipped" in printed
+    assert (out / "oracle" / "records.sqlite").exists() and not (out / "sac-cirl").exists()
+
+
+def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained, tmp_path):
+    from sgbench.evaluate import EvalConfig, evaluate
+    from sgbench.leaderboard import load_records, write_leaderboard
+
+    _, path = trained
+    evaluate(EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path,
+                        episodes=2, out=str(tmp_path / "ev")), progress=False, log=lambda m: None)
+    written = write_leaderboard(load_records([tmp_path / "ev"]), tmp_path / "board")
+    figure = tmp_path / "board" / "training" / "pole-state-sac-cirl-ground-truth-scene.png"
+    assert figure in written and figure.stat().st_size > 10_000
+    assert "training/pole-state-sac-cirl-ground-truth-scene.png" in (tmp_path / "board" / "README.md").read_text()
