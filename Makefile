@@ -3,7 +3,7 @@
 VENV ?= .venv
 export SGBENCH_VENV := $(abspath $(VENV))
 
-.PHONY: setup demo test test-clip bench clean
+.PHONY: setup demo test test-clip bench baselines clean
 
 setup:
 	bash scripts/setup.sh
@@ -20,6 +20,11 @@ test-clip:
 
 bench: setup
 	$(VENV)/bin/sgbench bench env
+	$(VENV)/bin/sgbench bench train
+
+# the leaderboard's baseline grid (hours: 63 sac-cirl runs of ~10 min, 2 side by side; resumable)
+baselines: setup
+	SGBENCH=$(VENV)/bin/sgbench bash scripts/baselines.sh
 
 clean:
 	rm -rf out .pytest_cache

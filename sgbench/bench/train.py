@@ -4,8 +4,9 @@ Runs a short sac-cirl training (the standard settings of ``baselines/sac-cirl.to
 with ``learning_starts`` lowered so that nearly every measured step trains) and times its
 parts by wrapping the callables that do them: environment steps (simulation, graph
 observation, imitation, shaping, curriculum), SAC gradient steps (``SAC.train``: sampling
-the replay buffer, the graph encoder, critic and actor updates) and behaviour-cloning
-steps. In the same run, the bare baseline is stable-baselines3's own SAC with the same
+the replay buffer, the graph encoder, critic and actor updates), behaviour-cloning steps,
+and the rest of SB3's loop (acting, storing transitions, callbacks). Steps/s counts the
+time inside SB3's ``learn`` (not the start-up). In the same run, the bare baseline is stable-baselines3's own SAC with the same
 network, batch, update ratio and feature size on an environment that costs nothing
 (a flat ``Box`` observation): the ratio says what the scene-graph observation, the pooled
 replay buffer, the encoder and the demonstrations cost on top of SB3 itself.
@@ -87,7 +88,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         wall = time.perf_counter() - t0
         model = train.CirlSAC.load(path, device="cpu")
         features["dim"] = int(model.policy.actor.features_extractor.features_dim)
-        learn_s = totals["environment"] + totals["sac_update"] + totals["bc_update"]
+        learn_s = steps / float(train.read_sidecar(path)["steps_per_s"])  # the time inside SB3's learn()
     finally:
         train.SAC.train = sac_train
         train.CirlSAC._behaviour_cloning_step = real[1]
@@ -108,4 +109,5 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     return dict(task=task, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
                 ratio=ours_steps_per_s / bare_steps_per_s,
-                share={k: totals[k] / learn_s for k in ("environment", "sac_update", "bc_update")})
+                share={**{k: totals[k] / learn_s for k in ("environment", "sac_update", "bc_update")},
+                       "other": max(0.0, 1.0 - sum(totals.values()) / learn_s)})
