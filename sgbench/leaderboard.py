@@ -46,13 +46,27 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
     return frame.drop_duplicates(subset=["run_id", "episode_id"])
 
 
+def _with_options(name: str, options) -> str:
+    """``name`` with its non-default options, e.g. ``sac-cirl (curriculum=false)``: rows of one
+    name but other options are other configurations and must read differently."""
+    import json
+
+    if isinstance(options, str):
+        options = json.loads(options) if options.strip() else {}
+    if not options:
+        return str(name)
+    return f"{name} ({', '.join(f'{k}={json.dumps(v)}' for k, v in sorted(options.items()))})"
+
+
 def _row(g: pd.DataFrame) -> dict:
     k, n = int(g["success"].sum()), len(g)
     lo, hi = wilson_interval(k, n)
     per_seed = g.groupby("seed")["success"].mean()
     first = g.iloc[0]
     budget, std = int(first["budget"]), int(first["standard_budget"])
-    row = dict(agent=first["agent"], builder=first["builder"], encoder=first["encoder"])
+    row = dict(agent=_with_options(first["agent"], first.get("agent_options")),
+               builder=_with_options(first["builder"], first.get("builder_options")),
+               encoder=_with_options(first["encoder"], first.get("encoder_options")))
     for level in PAPER_LEVELS:
         sel = g[(g["start_distance"] - level).abs() < 1e-6]
         row[f"SR@{level:g}"] = sel["success"].mean() if len(sel) else float("nan")

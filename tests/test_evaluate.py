@@ -121,3 +121,11 @@ def test_videos_and_leaderboard_from_the_cli(tmp_path, capsys):
     assert main(["leaderboard", str(tmp_path), "--out", str(board)]) == 0
     readme = (board / "README.md").read_text()
     assert "| oracle | - | - |" in readme and (board / "pole-state-v1.png").exists()
+
+
+def test_leaderboard_rows_name_non_default_options():
+    from sgbench.leaderboard import _with_options
+
+    assert _with_options("sac-cirl", '{"curriculum": false}') == "sac-cirl (curriculum=false)"
+    assert _with_options("noisy", {"miss_prob": 0.3, "jitter": 0.1}) == "noisy (jitter=0.1, miss_prob=0.3)"
+    assert _with_options("scene", "{}") == "scene" and _with_options("-", None) == "-"
