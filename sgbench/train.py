@@ -397,11 +397,13 @@ SHIPPED_DIR = BASELINE_FILE.parent / "checkpoints"
 
 
 def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
-    """Write ``checkpoint`` (a final ``model.zip``) to ``out_dir/model.zip`` with the policy's
-    weights only (no optimizer state, a third of the size), its sidecar and its training plots.
+    """Write ``checkpoint`` (a final ``model.zip``) to ``out_dir/model.zip`` with the actor's
+    weights only (no critics, no optimizer state: a tenth of the size), its sidecar and its
+    training plots.
 
-    The result evaluates exactly like the original (acting reads the actor only); it
-    cannot resume training. This is how ``baselines/checkpoints/`` is written.
+    The result acts exactly like the original (acting reads the actor alone); it cannot
+    resume training (its critics load as new). This is how ``baselines/checkpoints/`` is
+    written.
     """
     import shutil
 
@@ -410,9 +412,15 @@ def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = CirlSAC.load(src, device="cpu")
-    model._get_torch_save_params = lambda: (["policy"], [])  # the weights, without optimizers
+    full = model.get_parameters
+
+    def actor_only():  # acting reads the actor alone: no critics, no optimizer state
+        return {"policy": {k: v for k, v in full()["policy"].items() if k.startswith("actor.")}}
+
+    model.get_parameters = actor_only
+    model._get_torch_save_params = lambda: (["policy"], [])
     dst = out / "model.zip"
-    model.save(dst)
+    model.save(dst, exclude=["get_parameters", "_get_torch_save_params"])  # not the overrides themselves
     sidecar_path(dst).write_text(json.dumps(dict(meta, exported_from=str(src)), indent=2, sort_keys=True))
     for name in ("episodes.csv", "curriculum.png", "success.png"):
         if (src.parent / name).exists():

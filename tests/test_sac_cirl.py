@@ -342,7 +342,7 @@ def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
 
     settings, path = trained
     out = export_checkpoint(path, tmp_path / "shipped")
-    assert out.stat().st_size < 0.6 * (settings.run_dir() / "model.zip").stat().st_size
+    assert out.stat().st_size < 0.3 * (settings.run_dir() / "model.zip").stat().st_size
     assert read_sidecar(out)["steps_done"] == read_sidecar(path)["steps_done"]
     assert (tmp_path / "shipped" / "curriculum.png").exists()
     a, b = CirlSAC.load(path, device="cpu"), CirlSAC.load(out, device="cpu")
