@@ -31,11 +31,23 @@ for task in $TASKS; do
       echo "$task ${config%%:*} ${config##*:} $seed"
     done
   done
-done | SGBENCH="$SGBENCH" OUT="$OUT" xargs -P "$JOBS" -L 1 sh -c '
+done | SGBENCH="$SGBENCH" OUT="$OUT" xargs -r -P "$JOBS" -L 1 sh -c '
   log="$OUT/$1/logs/$2-$3-seed$4.log"; mkdir -p "$(dirname "$log")"
   echo "sac-cirl $1 $2 $3 seed $4 (log: $log)"
   "$SGBENCH" evaluate --task "$1" --agent sac-cirl --builder "$2" --encoder "$3" --seeds "$4" \
       --out "$OUT/$1/sac-cirl-$2-$3-seed$4" --quiet > "$log" 2>&1 || { echo "FAILED: see $log"; exit 255; }
 ' _
+
+# ship the scene-encoder checkpoints (policy weights only) so that evaluate and the demo need no training
+for task in $TASKS; do
+  for seed in $SEEDS; do
+    run="$task-ground-truth-scene-state-seed$seed"
+    src="$OUT/$task/sac-cirl-ground-truth-scene-seed$seed/checkpoints/$run/model.zip"
+    if [ -f "$src" ]; then
+      "$(dirname "$SGBENCH")/python" -c 'import sys; from sgbench.train import export_checkpoint; print(export_checkpoint(*sys.argv[1:]))' \
+          "$src" "baselines/checkpoints/$run"
+    fi
+  done
+done
 
 "$SGBENCH" leaderboard "$OUT" --out leaderboard

@@ -255,7 +255,7 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
             checkpoint = config.checkpoint
             if checkpoint is None and getattr(agent_cls, "trainable", False):
                 budget = config.budget if config.budget is not None else standard_budget(spec.name, config.agent)
-                log(f"training {config.agent} on {spec.name} (seed {seed}, budget {budget} steps)")
+                log(f"{config.agent} on {spec.name}, seed {seed}: a checkpoint of {budget} training steps")
                 checkpoint = agent_cls.train(config, seed=seed, budget=budget, out_dir=out / "checkpoints")
             run = run_info(config, seed, episode_set.content_hash, spec.content_hash, checkpoint)
             store.ensure_run(run)
