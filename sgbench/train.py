@@ -241,14 +241,15 @@ class CirlSAC(SAC):
     et al. (2018, "Overcoming exploration in reinforcement learning with
     demonstrations"): the squared error between the actor's deterministic action and the
     expert's counts only where the critic rates the expert's action at least as high as
-    the actor's own. ``bc_weight`` = 0 (the default) is the paper's method: demonstrations
-    reach the policy only through the shared replay buffer.
+    the actor's own. ``bc_weight`` = 0 (the class default) is the paper's method:
+    demonstrations reach the policy only through the shared replay buffer;
+    ``baselines/sac-cirl.toml`` sets 1.0.
     """
 
     bc_weight: float = 0.0
 
     def set_parameters(self, load_path_or_dict, exact_match: bool = True, device="auto") -> None:
-        # an exported checkpoint (export_checkpoint) holds the policy's weights but no optimizer state
+        # an exported checkpoint (export_checkpoint) holds the actor's weights only: the rest starts new
         if isinstance(load_path_or_dict, dict) and "actor.optimizer" not in load_path_or_dict:
             exact_match = False
         super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
