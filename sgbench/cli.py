@@ -85,6 +85,8 @@ def _cmd_render(args) -> int:
 
 def _cmd_demo(args) -> int:
     """The main job: the standard protocol on one task for the reference agents, then the leaderboard."""
+    from dataclasses import replace
+
     from sgbench.evaluate import EvalConfig, evaluate
     from sgbench.leaderboard import leaderboard_tables, load_records, markdown_table, write_leaderboard
 
@@ -102,7 +104,7 @@ def _cmd_demo(args) -> int:
                 print(f"sac-cirl: no checkpoint shipped for {args.task!r} in baselines/checkpoints/; skipped (train "
                       f"one with `sgbench train --task {args.task}`)")
                 continue
-            config = EvalConfig(**{**config.__dict__, "encoder": "scene", "seeds": tuple(seeds)})
+            config = replace(config, encoder="scene", seeds=tuple(seeds))
         evaluate(config, progress=not args.quiet)
     frame = load_records([out])
     write_leaderboard(frame, out / "leaderboard")
@@ -112,6 +114,15 @@ def _cmd_demo(args) -> int:
     if args.picture:
         info = _render(args.task, out / f"{args.task}.png", 0, None, 256, {})
         print(f"\nscene picture (greedy agent, {_outcome_text(info)}): {out / f'{args.task}.png'}")
+    return 0
+
+
+def _report_shares(result: dict, json_path: str | None) -> int:
+    """Print a benchmark's time shares (``result["share"]``) and write the result as JSON if asked."""
+    for part, share in result["share"].items():
+        print(f"  {part:11s} {100 * share:5.1f}%")
+    if json_path:
+        Path(json_path).write_text(json.dumps(result, indent=2))
     return 0
 
 
@@ -158,11 +169,7 @@ def _cmd_bench(args) -> int:
         print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track), {r['episodes']} episodes, "
               f"{r['steps']} steps in {r['wall_s']:.1f} s: {r['episodes_per_s']:.2f} episodes/s, "
               f"{r['steps_per_s']:.0f} steps/s")
-        for part, share in r["share"].items():
-            print(f"  {part:11s} {100 * share:5.1f}%")
-        if args.json:
-            Path(args.json).write_text(json.dumps(r, indent=2))
-        return 0
+        return _report_shares(r, args.json)
     if args.what == "train":
         from sgbench.bench.train import bench_train
 
@@ -173,11 +180,7 @@ def _cmd_bench(args) -> int:
               f"{r['steps']} steps, one process")
         print(f"  sac-cirl {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}")
-        for part, share in r["share"].items():
-            print(f"  {part:11s} {100 * share:5.1f}%")
-        if args.json:
-            Path(args.json).write_text(json.dumps(r, indent=2))
-        return 0
+        return _report_shares(r, args.json)
     raise SystemExit(f"unknown benchmark {args.what!r}")
 
 

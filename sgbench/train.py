@@ -339,9 +339,9 @@ def standard_budget(task: str) -> int:
 
 def expert_options(hyper: dict) -> dict:
     """The control module's :class:`sgbench.agents.oracle.OracleAgent` options from the ``[hyper]`` table."""
-    return dict(speed=float(hyper.get("expert_speed", 0.6)),
-                follower_options=dict(turn_gain=float(hyper.get("expert_turn_gain", 3.0)),
-                                      slowdown_distance=float(hyper.get("expert_slowdown_distance", 0.4))))
+    return dict(speed=float(hyper["expert_speed"]),
+                follower_options=dict(turn_gain=float(hyper["expert_turn_gain"]),
+                                      slowdown_distance=float(hyper["expert_slowdown_distance"])))
 
 
 def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0):
@@ -349,7 +349,7 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     from sgbench.wrappers import SceneGraphObservation
 
     env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder)
-    distance_weight, angle_weight = float(hyper.get("shaping_distance", 0.0)), float(hyper.get("shaping_angle", 0.0))
+    distance_weight, angle_weight = float(hyper["shaping_distance"]), float(hyper["shaping_angle"])
     if settings.shaping and (distance_weight > 0 or angle_weight > 0):
         from sgbench.shaping import ProgressShaping
 
@@ -625,10 +625,10 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
                         buffer_size=int(hyper["buffer_size"]), learning_starts=int(hyper["learning_starts"]),
                         batch_size=int(hyper["batch_size"]), tau=float(hyper["tau"]), gamma=float(hyper["gamma"]),
                         train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
-                        ent_coef=hyper["ent_coef"], target_entropy=hyper.get("target_entropy", "auto"),
+                        ent_coef=hyper["ent_coef"], target_entropy=hyper["target_entropy"],
                         replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
                         seed=settings.seed, device="cpu", verbose=0)
-        model.bc_weight = float(hyper.get("bc_weight", 0.0))
+        model.bc_weight = float(hyper["bc_weight"])
         steps_done = 0
         _truncate_csv(run_dir / "episodes.csv", 0)
     model.set_logger(sb3_logger)

@@ -15,18 +15,9 @@ import time
 from collections import defaultdict
 from dataclasses import replace
 
+from sgbench.bench import timed
 from sgbench.evaluate import EpisodeRunner, EvalConfig, check_config
 from sgbench.protocol import load_episode_set
-
-
-def _timed(fn, bucket: str, totals: dict):
-    def wrapper(*args, **kwargs):
-        t0 = time.perf_counter()
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            totals[bucket] += time.perf_counter() - t0
-    return wrapper
 
 
 def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
@@ -35,13 +26,13 @@ def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
     runner = EpisodeRunner(replace(config, workers=1), config.seeds[0], config.checkpoint)
     totals: dict[str, float] = defaultdict(float)
     sim = runner.env.unwrapped.sim
-    sim.advance = _timed(sim.advance, "simulation", totals)
-    sim.camera_images = _timed(sim.camera_images, "rendering", totals)
+    sim.advance = timed(sim.advance, "simulation", totals)
+    sim.camera_images = timed(sim.camera_images, "rendering", totals)
     if hasattr(runner.env, "_attach"):
-        runner.env._attach = _timed(runner.env._attach, "graph", totals)
-    runner.agent.act = _timed(runner.agent.act, "policy", totals)
-    runner.shortest_path = _timed(runner.shortest_path, "planning", totals)
-    runner.env.reset = _timed(runner.env.reset, "reset", totals)
+        runner.env._attach = timed(runner.env._attach, "graph", totals)
+    runner.agent.act = timed(runner.agent.act, "policy", totals)
+    runner.shortest_path = timed(runner.shortest_path, "planning", totals)
+    runner.env.reset = timed(runner.env.reset, "reset", totals)
     steps = 0
     t0 = time.perf_counter()
     try:

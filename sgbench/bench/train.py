@@ -22,15 +22,7 @@ from collections import defaultdict
 import gymnasium as gym
 import numpy as np
 
-
-def _timed(fn, bucket: str, totals: dict):
-    def wrapper(*args, **kwargs):
-        t0 = time.perf_counter()
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            totals[bucket] += time.perf_counter() - t0
-    return wrapper
+from sgbench.bench import timed
 
 
 class _FreeEnv(gym.Env):
@@ -73,14 +65,14 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
 
     def timed_make_env(*args, **kwargs):
         env = real[2](*args, **kwargs)
-        env.step = _timed(env.step, "environment", totals)
-        env.reset = _timed(env.reset, "environment", totals)
+        env.step = timed(env.step, "environment", totals)
+        env.reset = timed(env.reset, "environment", totals)
         return env
 
     features = {}
     try:
-        train.SAC.train = _timed(sac_train, "sac_update", totals)
-        train.CirlSAC._behaviour_cloning_step = _timed(real[1], "bc_update", totals)
+        train.SAC.train = timed(sac_train, "sac_update", totals)
+        train.CirlSAC._behaviour_cloning_step = timed(real[1], "bc_update", totals)
         train.make_env = timed_make_env
         progress(f"sac-cirl: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
         t0 = time.perf_counter()

@@ -6,6 +6,7 @@ import torch
 from torch import nn
 
 from sgbench.encoders import register_encoder
+from sgbench.encoders.attention import robot_frame_geometry
 
 FRAMES = ("robot", "map")
 
@@ -21,9 +22,7 @@ def row_in_frame(rows: torch.Tensor, pose: torch.Tensor, frame: str, present: to
     """
     if frame == "map":
         return rows
-    dx, dy = rows[:, 3] - pose[:, 0], rows[:, 4] - pose[:, 1]
-    c, s = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
-    local = torch.stack([c * dx + s * dy, -s * dx + c * dy, rows[:, 5]], dim=1) * present
+    local = robot_frame_geometry(rows[:, None, :6], pose)[:, 0, 3:6] * present
     return torch.cat([rows[:, :3], local, rows[:, 6:]], dim=1)
 
 

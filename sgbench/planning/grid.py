@@ -51,6 +51,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from sgbench.sim.episode import START_MARGIN
 from sgbench.sim.geometry import FloorPlan
 from sgbench.sim.robot import ROBOT_RADIUS
 
@@ -310,7 +311,7 @@ class GridPlanner:
         t = self._check_target(target_index)
         goal = self.goal_regions[t]
         center = np.asarray(goal.center, dtype=np.float64)
-        need = self.robot_radius + 0.05 if clearance is None else float(clearance)
+        need = self.robot_radius + START_MARGIN if clearance is None else float(clearance)
         pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
         for i, p in enumerate(pts):
             d = float(np.linalg.norm(center - p))
