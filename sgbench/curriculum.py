@@ -175,6 +175,9 @@ class CurriculumWrapper(gym.Wrapper):
                     raise
                 distance -= self.curriculum.config.r_step
         self._level = (distance, heading)
+        if info.get("demo") and abs(float(info.get("start_distance", distance)) - distance) > 1e-9:
+            # a demonstration started from the task's own distribution (ImitationWrapper starts="task")
+            self._level = (float(info["start_distance"]), float(info["start_heading_error"]))
         return obs, info
 
     def step(self, action):

@@ -62,6 +62,10 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
+HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level"}
+"""``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
+
+
 # ---------------------------------------------------------------------------- imitation
 class ImitationWrapper(gym.Wrapper):
     """Drives a seeded share of episodes with the control module instead of the policy.
@@ -73,14 +77,25 @@ class ImitationWrapper(gym.Wrapper):
 
     :param share: probability that an episode is a demonstration (0 disables).
     :param expert_options: options of :class:`sgbench.agents.oracle.OracleAgent`.
+    :param starts: where demonstrations start: ``"level"`` (the start the outer
+        curriculum asked for, the paper's reading) or ``"task"`` (the task's own start
+        distribution: the same episode seed, the ``start_distance``/``heading_error``
+        options dropped, so demonstrations also show the far starts the curriculum has not
+        reached).
     """
 
-    def __init__(self, env: gym.Env, share: float = 0.3, seed: int = 0, expert_options: dict | None = None):
+    STARTS = ("level", "task")
+
+    def __init__(self, env: gym.Env, share: float = 0.3, seed: int = 0, expert_options: dict | None = None,
+                 starts: str = "level"):
         super().__init__(env)
         from sgbench.agents.oracle import OracleAgent
 
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"imitation_share must be in [0, 1], got {share}")
+        if starts not in self.STARTS:
+            raise ValueError(f"demonstration starts must be one of {self.STARTS}, got {starts!r}")
+        self.starts = starts
         self.share = float(share)
         self.seed = int(seed)
         self.expert = OracleAgent(env, **(expert_options or {}))
@@ -91,6 +106,9 @@ class ImitationWrapper(gym.Wrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         draw = np.random.default_rng([self.seed, int(info.get("episode_seed", 0)), 0x1A1]).random()
         self.demo = self.share > 0 and draw < self.share
+        if self.demo and self.starts == "task" and options and ({"start_distance", "heading_error"} & set(options)):
+            task_options = {k: v for k, v in options.items() if k not in ("start_distance", "heading_error")}
+            obs, info = self.env.reset(seed=seed, options=task_options)
         if self.demo:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
@@ -247,6 +265,8 @@ class CirlSAC(SAC):
     """
 
     bc_weight: float = 0.0
+    bc_q_filter: bool = True
+    """Clone only where the critic prefers the expert's action (False: every demonstration step)."""
 
     def set_parameters(self, load_path_or_dict, exact_match: bool = True, device="auto") -> None:
         # an exported checkpoint (export_checkpoint) holds the actor's weights only: the rest starts new
@@ -267,10 +287,13 @@ class CirlSAC(SAC):
         if data is None:
             return
         with th.no_grad():
-            own = self.actor(data.observations, deterministic=True)
-            q_expert = th.cat(self.critic(data.observations, data.actions), dim=1).min(dim=1).values
-            q_own = th.cat(self.critic(data.observations, own), dim=1).min(dim=1).values
-            keep = (q_expert >= q_own).float()
+            if self.bc_q_filter:
+                own = self.actor(data.observations, deterministic=True)
+                q_expert = th.cat(self.critic(data.observations, data.actions), dim=1).min(dim=1).values
+                q_own = th.cat(self.critic(data.observations, own), dim=1).min(dim=1).values
+                keep = (q_expert >= q_own).float()
+            else:
+                keep = th.ones(data.actions.shape[0], device=data.actions.device)
         mean = self.actor(data.observations, deterministic=True)
         error = ((mean - data.actions) ** 2).sum(dim=1)
         loss = self.bc_weight * (keep * error).sum() / keep.sum().clamp(min=1.0)
@@ -357,7 +380,7 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     env = SceneGraphObservation(env, builder=settings.builder, builder_options=settings.builder_options)
     share = float(hyper["imitation_share"])
     env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
-                           expert_options=expert_options(hyper))
+                           expert_options=expert_options(hyper), starts=str(hyper.get("demo_starts", "level")))
     return CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
 
 
@@ -448,7 +471,7 @@ def shipped_checkpoint(settings: "TrainSettings", budget: int) -> Path | None:
     hyper, cur = _hyper(settings)
     same = (meta.get("seed") == settings.seed and meta.get("steps_done") == budget
             and meta.get("curriculum") == settings.curriculum and meta.get("imitation") == settings.imitation
-            and meta.get("shaping") == settings.shaping and meta.get("hyper") == hyper
+            and meta.get("shaping") == settings.shaping and dict(HYPER_ADDED, **meta.get("hyper", {})) == hyper
             and meta.get("curriculum_config") == asdict(cur))
     return path if same else None
 
@@ -628,9 +651,10 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
                         ent_coef=hyper["ent_coef"], target_entropy=hyper["target_entropy"],
                         replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
                         seed=settings.seed, device="cpu", verbose=0)
-        model.bc_weight = float(hyper["bc_weight"])
         steps_done = 0
         _truncate_csv(run_dir / "episodes.csv", 0)
+    model.bc_weight = float(hyper["bc_weight"])
+    model.bc_q_filter = bool(hyper.get("bc_q_filter", True))
     model.set_logger(sb3_logger)
     csv_path = run_dir / "episodes.csv"
     _truncate_csv(csv_path, episode_index)

@@ -172,6 +172,34 @@ def test_imitation_share_is_seeded():
     assert 4 <= sum(first) <= 20
 
 
+def test_demonstrations_can_start_from_the_task_distribution_while_the_policy_plays_the_level():
+    from sgbench.curriculum import CurriculumWrapper
+    from sgbench.sim.gym_env import NavigationGymEnv
+    from sgbench.train import ImitationWrapper
+    from sgbench.wrappers import SceneGraphObservation
+
+    def episodes(starts):
+        inner = ImitationWrapper(SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing")), share=0.5,
+                                 seed=0, starts=starts)
+        env = CurriculumWrapper(inner, _cur(), seed=0)  # level (1.0 m, 0 rad)
+        rows = []
+        for _ in range(30):
+            _, info = env.reset()
+            rows.append((info["demo"], info["start_distance"], env._level[0]))
+            env.episode_index += 1
+        env.close()
+        return rows
+
+    level, task = episodes("level"), episodes("task")
+    assert [r[0] for r in level] == [r[0] for r in task]  # the same episodes are demonstrations
+    assert all(r[1] == 1.0 for r in level)
+    demos = [r for r in task if r[0]]
+    assert demos and all(1.2 <= r[1] <= 3.0 and r[2] == r[1] for r in demos)  # pole's start_distance [1.2, 3.0]
+    assert all(r[1] == 1.0 for r in task if not r[0])  # the policy's episodes stay at the level
+    with pytest.raises(ValueError, match="demonstration starts"):
+        ImitationWrapper(SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing")), starts="far")
+
+
 # ---------------------------------------------------------------------------- training, resume, evaluation
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
@@ -334,6 +362,10 @@ def test_behaviour_cloning_pulls_the_actor_towards_demonstrations_the_critic_pre
     model.critic.forward = lambda obs, actions: (((actions - batch.actions) ** 2).sum(1, keepdim=True),) * 2
     model._behaviour_cloning_step(64)
     assert model.logger.name_to_value["train/bc_kept"] == 0.0 and model.logger.name_to_value["train/bc_loss"] == 0.0
+    # without the Q-filter every demonstration step is cloned, whatever the critic says
+    model.bc_q_filter = False
+    model._behaviour_cloning_step(64)
+    assert model.logger.name_to_value["train/bc_kept"] == 1.0 and model.logger.name_to_value["train/bc_loss"] > 0.0
     env.close()
 
 
