@@ -62,7 +62,7 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
-HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level"}
+HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper"}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -381,7 +381,13 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     share = float(hyper["imitation_share"])
     env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
                            expert_options=expert_options(hyper), starts=str(hyper.get("demo_starts", "level")))
-    return CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
+    env = CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
+    action_map = str(hyper.get("action_map", "paper"))
+    if action_map != "paper":
+        from sgbench.action_maps import AgentAction
+
+        env = AgentAction(env, action_map)
+    return env
 
 
 # ---------------------------------------------------------------------------- checkpoints

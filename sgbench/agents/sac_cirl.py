@@ -59,6 +59,7 @@ class SacCirlAgent:
             raise ValueError(f"checkpoint {checkpoint} was trained for encoder {meta.get('encoder')!r} "
                              f"{meta.get('encoder_options')}, not {encoder!r} {encoder_options or {}}")
         self.meta = meta
+        self.action_map = str(meta.get("hyper", {}).get("action_map", "paper"))
         self.model = CirlSAC.load(checkpoint, device="cpu")
         want, got = self.model.observation_space, env.observation_space
         for key, space in want.spaces.items():
@@ -97,5 +98,7 @@ class SacCirlAgent:
 
     def act(self, obs, info) -> np.ndarray:
         keys = self.model.observation_space.spaces
+        from sgbench.action_maps import to_task
+
         action, _ = self.model.predict({k: obs[k] for k in keys}, deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
+        return to_task(self.action_map, np.asarray(action, dtype=np.float32).reshape(2))
