@@ -391,6 +391,17 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
 
 
 # ---------------------------------------------------------------------------- checkpoints
+RUN_KEYS = ("seed", "curriculum", "imitation", "shaping", "hyper")
+"""What a finished or interrupted run in the same directory must share with a new request."""
+
+
+def _check_same_run(found: dict, wanted: dict, where: str) -> None:
+    for key in RUN_KEYS:
+        have = dict(HYPER_ADDED, **found.get(key, {})) if key == "hyper" else found.get(key)
+        if have != wanted[key]:
+            raise ValueError(f"{where} has {key}={found.get(key)!r}, this run {wanted[key]!r}: "
+                             f"use another --out or delete it")
+
 def sidecar_path(checkpoint: str | Path) -> Path:
     p = Path(checkpoint)
     return p.with_suffix(".json") if p.suffix == ".zip" else Path(str(p) + ".json")
@@ -615,6 +626,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     if final.exists():
         done = read_sidecar(final)
         check_identity(done, identity, f"checkpoint {final}")
+        _check_same_run(done, meta, f"checkpoint {final}")
         if done.get("steps_done", 0) >= budget:
             log(f"{final} already trained for {done['steps_done']} steps: nothing to do")
             return str(final)
@@ -626,10 +638,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         with state_path.open("rb") as f:
             state = pickle.load(f)
         check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
-        for key in ("seed", "curriculum", "imitation", "shaping", "hyper"):
-            if state["meta"].get(key) != meta[key]:
-                raise ValueError(f"resume checkpoint {resume_dir} has {key}={state['meta'][key]!r}, this run "
-                                 f"{meta[key]!r}: use another --out or delete it")
+        _check_same_run(state["meta"], meta, f"resume checkpoint {resume_dir}")
         if curriculum is not None:
             curriculum.load_state_dict(state["curriculum"])
     episode_index = state["episodes"] if state else 0

@@ -244,6 +244,10 @@ def test_training_resumes_from_the_last_checkpoint(trained):
     logs.clear()
     run_training(more, progress=False, log=logs.append)
     assert any("nothing to do" in m for m in logs)
+    # a finished run is not passed off as one with other hyper-parameters
+    other = TrainSettings(**{**more.__dict__, "hyper": dict(settings.hyper, bc_weight=0.0)})
+    with pytest.raises(ValueError, match="has hyper=.*use another --out"):
+        run_training(other, progress=False, log=logs.append)
 
 
 def test_an_interrupted_run_resumes_from_its_periodic_checkpoint(tmp_path, monkeypatch):
