@@ -402,6 +402,7 @@ def _check_same_run(found: dict, wanted: dict, where: str) -> None:
             raise ValueError(f"{where} has {key}={found.get(key)!r}, this run {wanted[key]!r}: "
                              f"use another --out or delete it")
 
+
 def sidecar_path(checkpoint: str | Path) -> Path:
     p = Path(checkpoint)
     return p.with_suffix(".json") if p.suffix == ".zip" else Path(str(p) + ".json")

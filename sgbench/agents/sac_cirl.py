@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sgbench.action_maps import to_task
 from sgbench.agents import register_agent
 
 TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share", "shaping")
@@ -98,7 +99,5 @@ class SacCirlAgent:
 
     def act(self, obs, info) -> np.ndarray:
         keys = self.model.observation_space.spaces
-        from sgbench.action_maps import to_task
-
         action, _ = self.model.predict({k: obs[k] for k in keys}, deterministic=True)
         return to_task(self.action_map, np.asarray(action, dtype=np.float32).reshape(2))
