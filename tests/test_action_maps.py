@@ -50,3 +50,27 @@ def test_training_env_stores_expert_actions_in_the_agents_terms():
     # the expert turns in place first (task a0 = -1): stored as the middle of the stop zone, then drives
     assert stored[0, 0] == STOP_U0 and abs(stored[0, 1]) == 1.0
     assert (stored[-3:, 0] > 0).all()
+
+
+def test_a_checkpoint_trained_with_the_stop_zone_acts_through_it(tmp_path):
+    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.sim.gym_env import NavigationGymEnv
+    from sgbench.train import TrainSettings, run_training
+    from sgbench.wrappers import SceneGraphObservation
+
+    hyper = dict(learning_starts=50, buffer_size=2000, checkpoint_every=1000, batch_size=16, net_arch=[16, 16],
+                 action_map="stop-zone")
+    path = run_training(TrainSettings(task="pole", text_encoder="hashing", budget=120, out=str(tmp_path),
+                                      hyper=hyper), progress=False, log=lambda m: None)
+    env = SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing"))
+    agent = SacCirlAgent(env, checkpoint=path, encoder="scene")
+    assert agent.action_map == "stop-zone"
+    obs, info = env.reset(seed=3)
+    for _ in range(5):
+        u, _ = agent.model.predict({k: obs[k] for k in agent.model.observation_space.spaces}, deterministic=True)
+        a = agent.act(obs, info)
+        np.testing.assert_allclose(a, to_task("stop-zone", u.reshape(2)))
+        obs, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            break
+    env.close()
