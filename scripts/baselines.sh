@@ -43,7 +43,7 @@ for task in $TASKS; do
   for seed in $SEEDS; do
     run="$task-ground-truth-scene-state-seed$seed"
     src="$OUT/$task/sac-cirl-ground-truth-scene-seed$seed/checkpoints/$run/model.zip"
-    if [ -f "$src" ]; then
+    if [ -f "$src" ] && [ "$src" -nt "baselines/checkpoints/$run/model.zip" ]; then  # new or retrained only
       "$(dirname "$SGBENCH")/python" -c 'import sys; from sgbench.train import export_checkpoint; print(export_checkpoint(*sys.argv[1:]))' \
           "$src" "baselines/checkpoints/$run"
     fi
