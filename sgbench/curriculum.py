@@ -174,10 +174,8 @@ class CurriculumWrapper(gym.Wrapper):
                 if distance - self.curriculum.config.r_step < self.curriculum.config.r_start - 1e-9:
                     raise
                 distance -= self.curriculum.config.r_step
-        self._level = (distance, heading)
-        if info.get("demo") and abs(float(info.get("start_distance", distance)) - distance) > 1e-9:
-            # a demonstration started from the task's own distribution (ImitationWrapper starts="task")
-            self._level = (float(info["start_distance"]), float(info["start_heading_error"]))
+        # the start actually played: a demonstration may have left the level (ImitationWrapper starts="task")
+        self._level = (float(info.get("start_distance", distance)), float(info.get("start_heading_error", heading)))
         return obs, info
 
     def step(self, action):

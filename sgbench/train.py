@@ -380,9 +380,9 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     env = SceneGraphObservation(env, builder=settings.builder, builder_options=settings.builder_options)
     share = float(hyper["imitation_share"])
     env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
-                           expert_options=expert_options(hyper), starts=str(hyper.get("demo_starts", "level")))
+                           expert_options=expert_options(hyper), starts=str(hyper["demo_starts"]))
     env = CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
-    action_map = str(hyper.get("action_map", "paper"))
+    action_map = str(hyper["action_map"])
     if action_map != "paper":
         from sgbench.action_maps import AgentAction
 
@@ -395,12 +395,21 @@ RUN_KEYS = ("seed", "curriculum", "imitation", "shaping", "hyper")
 """What a finished or interrupted run in the same directory must share with a new request."""
 
 
-def _check_same_run(found: dict, wanted: dict, where: str) -> None:
+def _run_difference(found: dict, wanted: dict) -> str | None:
+    """The first of :data:`RUN_KEYS` on which a checkpoint's sidecar ``found`` and ``wanted``
+    differ (hyper-parameters it predates count with their :data:`HYPER_ADDED` value), or None."""
     for key in RUN_KEYS:
         have = dict(HYPER_ADDED, **found.get(key, {})) if key == "hyper" else found.get(key)
         if have != wanted[key]:
-            raise ValueError(f"{where} has {key}={found.get(key)!r}, this run {wanted[key]!r}: "
-                             f"use another --out or delete it")
+            return key
+    return None
+
+
+def _check_same_run(found: dict, wanted: dict, where: str) -> None:
+    key = _run_difference(found, wanted)
+    if key is not None:
+        raise ValueError(f"{where} has {key}={found.get(key)!r}, this run {wanted[key]!r}: "
+                         f"use another --out or delete it")
 
 
 def sidecar_path(checkpoint: str | Path) -> Path:
@@ -487,9 +496,9 @@ def shipped_checkpoint(settings: "TrainSettings", budget: int) -> Path | None:
     except ValueError:
         return None
     hyper, cur = _hyper(settings)
-    same = (meta.get("seed") == settings.seed and meta.get("steps_done") == budget
-            and meta.get("curriculum") == settings.curriculum and meta.get("imitation") == settings.imitation
-            and meta.get("shaping") == settings.shaping and dict(HYPER_ADDED, **meta.get("hyper", {})) == hyper
+    wanted = dict(seed=settings.seed, curriculum=settings.curriculum, imitation=settings.imitation,
+                  shaping=settings.shaping, hyper=hyper)
+    same = (_run_difference(meta, wanted) is None and meta.get("steps_done") == budget
             and meta.get("curriculum_config") == asdict(cur))
     return path if same else None
 
@@ -670,7 +679,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         steps_done = 0
         _truncate_csv(run_dir / "episodes.csv", 0)
     model.bc_weight = float(hyper["bc_weight"])
-    model.bc_q_filter = bool(hyper.get("bc_q_filter", True))
+    model.bc_q_filter = bool(hyper["bc_q_filter"])
     model.set_logger(sb3_logger)
     csv_path = run_dir / "episodes.csv"
     _truncate_csv(csv_path, episode_index)

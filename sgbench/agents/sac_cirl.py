@@ -48,7 +48,7 @@ class SacCirlAgent:
 
     def __init__(self, env, seed: int = 0, checkpoint: str | None = None, encoder: str = "scene",
                  encoder_options: dict | None = None, **train_options):
-        from sgbench.train import CirlSAC, read_sidecar
+        from sgbench.train import HYPER_ADDED, CirlSAC, read_sidecar
 
         if checkpoint is None:
             raise ValueError("sac-cirl needs a checkpoint (train one with `sgbench train`)")
@@ -60,7 +60,7 @@ class SacCirlAgent:
             raise ValueError(f"checkpoint {checkpoint} was trained for encoder {meta.get('encoder')!r} "
                              f"{meta.get('encoder_options')}, not {encoder!r} {encoder_options or {}}")
         self.meta = meta
-        self.action_map = str(meta.get("hyper", {}).get("action_map", "paper"))
+        self.action_map = str(dict(HYPER_ADDED, **meta.get("hyper", {}))["action_map"])
         self.model = CirlSAC.load(checkpoint, device="cpu")
         want, got = self.model.observation_space, env.observation_space
         for key, space in want.spaces.items():
