@@ -32,10 +32,10 @@ for task in $TASKS; do
     done
   done
 done | SGBENCH="$SGBENCH" OUT="$OUT" xargs -r -P "$JOBS" -L 1 sh -c '
-  log="$OUT/$1/logs/$2-$3-seed$4.log"; mkdir -p "$(dirname "$log")"
+  log="$OUT/$1/logs/$2-$3-seed$4.log"; mkdir -p "$(dirname "$log")"  # appended: a rerun keeps the training log
   echo "sac-cirl $1 $2 $3 seed $4 (log: $log)"
   "$SGBENCH" evaluate --task "$1" --agent sac-cirl --builder "$2" --encoder "$3" --seeds "$4" \
-      --out "$OUT/$1/sac-cirl-$2-$3-seed$4" --quiet > "$log" 2>&1 || { echo "FAILED: see $log"; exit 255; }
+      --out "$OUT/$1/sac-cirl-$2-$3-seed$4" --quiet >> "$log" 2>&1 || { echo "FAILED: see $log"; exit 255; }
 ' _
 
 # ship the scene-encoder checkpoints (policy weights only) so that evaluate and the demo need no training

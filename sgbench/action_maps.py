@@ -55,7 +55,8 @@ def to_agent(name: str, a) -> np.ndarray:
 
 class AgentAction(gym.Wrapper):
     """Steps the task with ``to_task(action)``; a demonstration's ``info["executed_action"]``
-    comes back in the agent's terms (``to_agent``), ready for the replay buffer."""
+    and an expert label ``info["expert_action"]`` come back in the agent's terms
+    (``to_agent``), ready for the replay buffer."""
 
     def __init__(self, env: gym.Env, action_map: str = "paper"):
         super().__init__(env)
@@ -63,6 +64,7 @@ class AgentAction(gym.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(to_task(self.action_map, action))
-        if info.get("executed_action") is not None:
-            info = dict(info, executed_action=to_agent(self.action_map, info["executed_action"]))
+        for key in ("executed_action", "expert_action"):
+            if info.get(key) is not None:
+                info = dict(info, **{key: to_agent(self.action_map, info[key])})
         return obs, reward, terminated, truncated, info

@@ -62,7 +62,7 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
-HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper"}
+HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos"}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -82,12 +82,19 @@ class ImitationWrapper(gym.Wrapper):
         distribution: the same episode seed, the ``start_distance``/``heading_error``
         options dropped, so demonstrations also show the far starts the curriculum has not
         reached).
+    :param labels: which steps carry the expert's action: ``"demos"`` (demonstration
+        steps only, as ``executed_action``: the paper) or ``"all"`` (also every step the
+        policy drives, as ``info["expert_action"]``: the control module's action at the
+        observation the step started from, planned afresh by
+        :meth:`sgbench.agents.oracle.OracleAgent.label`, or ``None`` where it has no path;
+        DAgger-style labels for the behaviour-cloning term).
     """
 
     STARTS = ("level", "task")
+    LABELS = ("demos", "all")
 
     def __init__(self, env: gym.Env, share: float = 0.3, seed: int = 0, expert_options: dict | None = None,
-                 starts: str = "level"):
+                 starts: str = "level", labels: str = "demos"):
         super().__init__(env)
         from sgbench.agents.oracle import OracleAgent
 
@@ -95,12 +102,16 @@ class ImitationWrapper(gym.Wrapper):
             raise ValueError(f"imitation_share must be in [0, 1], got {share}")
         if starts not in self.STARTS:
             raise ValueError(f"demonstration starts must be one of {self.STARTS}, got {starts!r}")
+        if labels not in self.LABELS:
+            raise ValueError(f"expert labels must be one of {self.LABELS}, got {labels!r}")
         self.starts = starts
+        self.labels = labels
         self.share = float(share)
         self.seed = int(seed)
         self.expert = OracleAgent(env, **(expert_options or {}))
         self.demo = False
         self._obs = self._info = None
+        self._new_episode = False
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
@@ -116,22 +127,34 @@ class ImitationWrapper(gym.Wrapper):
             if self.expert.path is None:  # no plan: let the policy play this one
                 self.demo = False
         self._obs, self._info = obs, info
+        self._new_episode = True
         return obs, dict(info, demo=self.demo)
 
     def step(self, action):
+        label = None
         if self.demo:
             action = np.asarray(self.expert.act(self._obs, self._info), dtype=np.float32)
+        elif self.labels == "all":
+            label = self.expert.label(self._obs, self._info, new_episode=self._new_episode)
+        self._new_episode = False
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._obs, self._info = obs, info
         info = dict(info, demo=self.demo)
         if self.demo:
             info["executed_action"] = np.asarray(action, dtype=np.float32).copy()
+        elif self.labels == "all":
+            info["expert_action"] = None if label is None else np.asarray(label, dtype=np.float32)
         return obs, reward, terminated, truncated, info
 
 
 # ---------------------------------------------------------------------------- replay buffer
 class SceneGraphReplayBuffer(DictReplayBuffer):
-    """DictReplayBuffer with ``is_demo`` and pooled graph keys (stored once per distinct graph)."""
+    """DictReplayBuffer with ``is_demo``, expert labels and pooled graph keys (stored once per distinct graph).
+
+    ``expert_actions``/``has_label``: the expert's action at each transition's observation,
+    in the buffer's (scaled) action terms: a demonstration's own action, or a policy step's
+    ``info["expert_action"]`` (:class:`ImitationWrapper` with ``labels="all"``).
+    """
 
     def __init__(self, buffer_size, observation_space, action_space, device="auto", n_envs=1,
                  optimize_memory_usage=False, handle_timeout_termination=True):
@@ -141,6 +164,8 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
                          optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
         self.full_observation_space = observation_space
         self.is_demo = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self.has_label = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self.expert_actions = np.zeros((self.buffer_size, self.n_envs, self.action_dim), dtype=np.float32)
         self.graph_ids = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
         self.next_graph_ids = np.zeros((self.buffer_size, self.n_envs), dtype=np.int64)
         self._pool = {k: np.zeros((0, *observation_space[k].shape), dtype=np.float32) for k in self.pooled}
@@ -148,6 +173,12 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
         self._pool_index: dict[bytes, int] = {}
         self._last_id = -1
         self.trim_padding = True
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if "has_label" not in state:  # pickled before expert labels: each demonstration is its own label
+            self.has_label = self.is_demo.copy()
+            self.expert_actions = np.where(self.is_demo[..., None], self.actions, 0.0).astype(np.float32)
 
     # the pool ---------------------------------------------------------
     def _pool_id(self, values: dict[str, np.ndarray]) -> int:
@@ -197,7 +228,11 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
         for i in range(self.n_envs):
             self.graph_ids[pos, i] = self._pool_id({k: obs[k][i] for k in self.pooled})
             self.next_graph_ids[pos, i] = self._pool_id({k: next_obs[k][i] for k in self.pooled})
-            self.is_demo[pos, i] = bool(infos[i].get("demo", False)) if i < len(infos) else False
+            info = infos[i] if i < len(infos) else {}
+            self.is_demo[pos, i] = bool(info.get("demo", False))
+            label = np.asarray(action[i]) if self.is_demo[pos, i] else info.get("expert_action")
+            self.has_label[pos, i] = label is not None
+            self.expert_actions[pos, i] = 0.0 if label is None else np.asarray(label, dtype=np.float32).reshape(-1)
         super().add(obs, next_obs, action, reward, done, infos)
 
     def pooled_observation(self, ids: np.ndarray, n_nodes: int | None = None) -> dict[str, np.ndarray]:
@@ -220,15 +255,26 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
 
     def sample_demonstrations(self, batch_size: int, env=None):
         """A batch of demonstration transitions (uniformly, with replacement), or None if there are none."""
-        demo = np.flatnonzero(self.is_demo[: self.size()].any(axis=1))
-        if demo.size == 0:
-            return None
-        return self._get_samples(demo[np.random.randint(0, demo.size, size=batch_size)], env=env, demos_only=True)
+        return self._sample_flagged(self.is_demo, batch_size, env)
 
-    def _get_samples(self, batch_inds, env=None, demos_only: bool = False):
-        if demos_only:  # the first env whose transition at each index is a demonstration
-            env_indices = np.argmax(self.is_demo[batch_inds], axis=1)
-        else:
+    def sample_labelled(self, batch_size: int, env=None):
+        """A batch of transitions that carry an expert label (demonstrations and labelled policy
+        steps, uniformly, with replacement) whose ``actions`` are the expert's; or None if none."""
+        return self._sample_flagged(self.has_label, batch_size, env, labels=True)
+
+    def _sample_flagged(self, flags: np.ndarray, batch_size: int, env=None, labels: bool = False):
+        rows = np.flatnonzero(flags[: self.size()].any(axis=1))
+        if rows.size == 0:
+            return None
+        batch_inds = rows[np.random.randint(0, rows.size, size=batch_size)]
+        env_indices = np.argmax(flags[batch_inds], axis=1)  # the first env whose transition is flagged
+        data = self._get_samples(batch_inds, env=env, env_indices=env_indices)
+        if labels:
+            data = data._replace(actions=self.to_torch(self.expert_actions[batch_inds, env_indices]))
+        return data
+
+    def _get_samples(self, batch_inds, env=None, env_indices=None):
+        if env_indices is None:
             env_indices = np.random.randint(0, high=self.n_envs, size=(len(batch_inds),))
         obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.observations.items()}
         next_obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.next_observations.items()}
@@ -267,6 +313,9 @@ class CirlSAC(SAC):
     bc_weight: float = 0.0
     bc_q_filter: bool = True
     """Clone only where the critic prefers the expert's action (False: every demonstration step)."""
+    expert_labels: str = "demos"
+    """Which transitions the cloning step reads: ``"demos"`` (demonstrations) or ``"all"``
+    (every transition with an expert label: demonstrations and the policy's own labelled steps)."""
 
     def set_parameters(self, load_path_or_dict, exact_match: bool = True, device="auto") -> None:
         # an exported checkpoint (export_checkpoint) holds the actor's weights only: the rest starts new
@@ -283,7 +332,11 @@ class CirlSAC(SAC):
     def _behaviour_cloning_step(self, batch_size: int) -> None:
         import torch as th
 
-        data = self.replay_buffer.sample_demonstrations(batch_size, env=self._vec_normalize_env)
+        buffer = self.replay_buffer
+        if self.expert_labels == "all":
+            data = buffer.sample_labelled(batch_size, env=self._vec_normalize_env)
+        else:
+            data = buffer.sample_demonstrations(batch_size, env=self._vec_normalize_env)
         if data is None:
             return
         with th.no_grad():
@@ -305,9 +358,13 @@ class CirlSAC(SAC):
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
         buffer_action = np.array(buffer_action, copy=True)
+        infos = list(infos)
         for i, info in enumerate(infos):
             if info.get("demo") and info.get("executed_action") is not None:
                 buffer_action[i] = self.policy.scale_action(np.asarray(info["executed_action"], np.float32))
+            if info.get("expert_action") is not None:
+                infos[i] = dict(info, expert_action=self.policy.scale_action(
+                    np.asarray(info["expert_action"], np.float32)))
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
 
@@ -380,7 +437,8 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     env = SceneGraphObservation(env, builder=settings.builder, builder_options=settings.builder_options)
     share = float(hyper["imitation_share"])
     env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
-                           expert_options=expert_options(hyper), starts=str(hyper["demo_starts"]))
+                           expert_options=expert_options(hyper), starts=str(hyper["demo_starts"]),
+                           labels=str(hyper["expert_labels"]))
     env = CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
     action_map = str(hyper["action_map"])
     if action_map != "paper":
@@ -680,6 +738,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         _truncate_csv(run_dir / "episodes.csv", 0)
     model.bc_weight = float(hyper["bc_weight"])
     model.bc_q_filter = bool(hyper["bc_q_filter"])
+    model.expert_labels = str(hyper["expert_labels"])
     model.set_logger(sb3_logger)
     csv_path = run_dir / "episodes.csv"
     _truncate_csv(csv_path, episode_index)

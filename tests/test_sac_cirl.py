@@ -373,6 +373,73 @@ def test_behaviour_cloning_pulls_the_actor_towards_demonstrations_the_critic_pre
     env.close()
 
 
+def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_reads_them():
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5,
+                             hyper={"expert_labels": "all"})
+    hyper, cur = _hyper(settings)
+    env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
+    seen = []
+
+    class Grab(BaseCallback):
+        def _on_step(self):
+            info = self.locals["infos"][0]
+            seen.append((info["demo"], info.get("expert_action")))
+            return True
+
+    model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
+                    replay_buffer_class=SceneGraphReplayBuffer, seed=0, device="cpu",
+                    policy_kwargs=dict(features_extractor_class=SceneGraphExtractor, net_arch=[16, 16],
+                                       features_extractor_kwargs=dict(encoder="scene")))
+    model.expert_labels = "all"
+    model.learn(300, callback=Grab())
+    buf = model.replay_buffer
+    n = buf.size()
+    demo, labelled = buf.is_demo[:n, 0], buf.has_label[:n, 0]
+    assert demo.any() and (~demo).any()
+    assert labelled.all()  # every policy step of the pole scene has a path: every step is labelled
+    policy_labels = np.stack([a for d, a in seen if not d])
+    np.testing.assert_allclose(buf.expert_actions[:n, 0][~demo], policy_labels, atol=1e-6)
+    np.testing.assert_array_equal(buf.expert_actions[:n, 0][demo], buf.actions[:n, 0][demo])
+    # the policy (random: learning has not started) drove its steps; the labels are the expert's, not its actions
+    assert not np.allclose(buf.actions[:n, 0][~demo], policy_labels, atol=0.05)
+    batch = buf.sample_labelled(256)
+    label_rows = {tuple(r) for r in buf.expert_actions[:n, 0].round(5)}
+    assert all(tuple(a) in label_rows for a in batch.actions.numpy().round(5))
+    model.bc_weight = 1.0
+    model._behaviour_cloning_step(32)
+    assert "train/bc_loss" in model.logger.name_to_value
+    env.close()
+
+
+def test_replay_buffers_pickled_before_expert_labels_treat_demonstrations_as_labelled():
+    import pickle
+
+    from gymnasium import spaces
+
+    from sgbench.train import SceneGraphReplayBuffer
+
+    space = spaces.Dict({"pose": spaces.Box(-9, 9, (3,)), "graph": spaces.Box(-9, 9, (4, 5)),
+                         "graph_mask": spaces.Box(0, 1, (4,))})
+    buf = SceneGraphReplayBuffer(20, space, spaces.Box(-1, 1, (2,)), device="cpu")
+    o = {"pose": np.zeros((1, 3), np.float32), "graph": np.ones((1, 4, 5), np.float32),
+         "graph_mask": np.ones((1, 4), np.float32)}
+    for k in range(6):
+        buf.add(o, o, np.full((1, 2), k / 10), np.zeros(1), np.zeros(1), [{"demo": k % 2 == 0}])
+    state = dict(buf.__dict__)
+    del state["has_label"], state["expert_actions"]  # what an older run's replay.pkl holds
+    old = SceneGraphReplayBuffer.__new__(SceneGraphReplayBuffer)
+    old.__setstate__(pickle.loads(pickle.dumps(state)))
+    np.testing.assert_array_equal(old.has_label, buf.is_demo)
+    np.testing.assert_allclose(old.expert_actions[:6, 0][::2], buf.actions[:6, 0][::2])
+    assert old.sample_labelled(8).actions.shape == (8, 2)
+
+
 def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
     from sgbench.train import CirlSAC, export_checkpoint, read_sidecar
 

@@ -55,18 +55,30 @@ class OracleAgent:
         self.follower: PurePursuit | None = None
         self.plan_error: str | None = None
         """Why this episode could not be planned, or ``None``."""
+        self._label_paths: dict = {}
+
+    def _episode(self, info) -> None:
+        """Take this episode's planner (cached per scene configuration) and target."""
+        spec = self.env.spec_task
+        planner = planner_for(spec, info.get("chair_config"), goal_margin=self.goal_margin, **self.planner_options)
+        if planner is not self.planner:
+            self._label_paths = {}
+        self.planner = planner
+        self._target_index = int(info["target_index"])
+        self._target_xy = np.asarray(self.env.target_position, dtype=np.float64)
+
+    def _plan(self, start: np.ndarray) -> np.ndarray:
+        path = self.planner.path(start, self._target_index)
+        if self.finish_in_sight:
+            path = self.planner.finish_in_sight(path, self._target_index)
+        return path
 
     def reset(self, obs, info) -> None:
-        spec = self.env.spec_task
-        target_xy = np.asarray(self.env.target_position, dtype=np.float64)
-        self._target_xy = target_xy
-        self.planner = planner_for(spec, info.get("chair_config"), goal_margin=self.goal_margin,
-                                   **self.planner_options)
+        self._episode(info)
+        target_xy = self._target_xy
         start = np.asarray(obs["pose"], dtype=np.float64)[:2]
         try:
-            self.path = self.planner.path(start, int(info["target_index"]))
-            if self.finish_in_sight:
-                self.path = self.planner.finish_in_sight(self.path, int(info["target_index"]))
+            self.path = self._plan(start)
             self.plan_error = None
         except PlanningError as exc:  # the episode still runs: the oracle turns to the target and waits
             self.path, self.plan_error = None, str(exc)
@@ -74,6 +86,43 @@ class OracleAgent:
         path = self.path if self.path is not None else start[None]
         self.follower = PurePursuit(path, lookahead=self.lookahead, speed=self.speed, face_point=target_xy,
                                     **self.follower_options)
+
+    def label(self, obs, info, new_episode: bool = False) -> np.ndarray | None:
+        """What the control module would do at this observation, planned afresh from its pose.
+
+        The expert's action for a state the expert did not drive to (a DAgger label, Ross
+        et al. 2011): a path from the robot's grid cell to the target's goal region
+        (cached per cell: paths from one 0.1 m cell differ only in their first point,
+        which is replaced by the robot's position), followed by a new Pure Pursuit
+        follower already *tracking* (it pursues the lookahead point while that is within
+        ``realign_angle`` of the heading, and turns in place otherwise, as the expert does
+        in mid-path). Within the goal region it turns to face the target.
+        ``new_episode``: take the episode's planner and target from ``info`` first
+        (needed once per episode when :meth:`reset` was not called).
+
+        :returns: the action in the task's action space, or ``None`` where no path exists
+            (the pose is inside an inflated obstacle and no free cell is near).
+        """
+        if new_episode or self.planner is None:
+            self._episode(info)
+        pose = np.asarray(obs["pose"], dtype=np.float64)
+        xy = pose[:2]
+        key = (self._target_index, self.planner.cell_of(xy))
+        path = self._label_paths.get(key)
+        if path is None:
+            try:
+                path = self._plan(xy)
+            except PlanningError:
+                path = False
+            self._label_paths[key] = path
+        if path is False:
+            return None
+        path = np.array(path, dtype=np.float64)
+        path[0] = xy
+        follower = PurePursuit(path, lookahead=self.lookahead, speed=self.speed, face_point=self._target_xy,
+                               start_tracking=True, **self.follower_options)
+        forward, yaw_rate = follower.command(pose)
+        return velocity_to_action(forward, yaw_rate)
 
     def act(self, obs, info) -> np.ndarray:
         if self.follower is None:

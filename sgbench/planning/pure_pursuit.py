@@ -50,12 +50,15 @@ class PurePursuit:
     :param face_point: (x, y) to face at the end (the target), metres; or ``None``.
     :param final_yaw: heading (rad) to turn to at the end when ``face_point`` is ``None``;
         with neither, the follower is done on arrival.
+    :param start_tracking: start in phase ``track`` instead of ``align`` (the first turn
+        in place happens only if the lookahead point is beyond ``realign_angle``), as for
+        a robot picked up in mid-path.
     """
 
     def __init__(self, path, lookahead: float = 0.35, speed: float = 0.3, max_yaw_rate: float = MAX_YAW_RATE,
                  heading_tolerance: float = math.pi / 80, turn_gain: float = 3.0, goal_tolerance: float = 0.05,
                  slowdown_distance: float = 0.4, min_speed: float = 0.08, realign_angle: float = math.pi / 2,
-                 face_point=None, final_yaw: float | None = None):
+                 face_point=None, final_yaw: float | None = None, start_tracking: bool = False):
         pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
         if len(pts) == 0:
             raise ValueError("the path needs at least one waypoint")
@@ -82,7 +85,7 @@ class PurePursuit:
         """Arc length of the path, metres."""
         self.progress = 0.0
         """Arc length (metres) of the robot's furthest projection on the path so far."""
-        self.phase = "align" if len(self.path) > 1 else "face"
+        self.phase = ("track" if start_tracking else "align") if len(self.path) > 1 else "face"
         self.lookahead_point = self.path[-1].copy()
         """The point (x, y) pursued at the last command, metres."""
 
