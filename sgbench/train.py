@@ -62,7 +62,7 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
-HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos"}
+HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos", "bc_steps": 1}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -313,6 +313,8 @@ class CirlSAC(SAC):
     bc_weight: float = 0.0
     bc_q_filter: bool = True
     """Clone only where the critic prefers the expert's action (False: every demonstration step)."""
+    bc_steps: int = 1
+    """Behaviour-cloning steps after each SAC gradient step."""
     expert_labels: str = "demos"
     """Which transitions the cloning step reads: ``"demos"`` (demonstrations) or ``"all"``
     (every transition with an expert label: demonstrations and the policy's own labelled steps)."""
@@ -326,7 +328,7 @@ class CirlSAC(SAC):
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         super().train(gradient_steps, batch_size)
         if self.bc_weight > 0:
-            for _ in range(gradient_steps):
+            for _ in range(gradient_steps * self.bc_steps):
                 self._behaviour_cloning_step(batch_size)
 
     def _behaviour_cloning_step(self, batch_size: int) -> None:
@@ -739,6 +741,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     model.bc_weight = float(hyper["bc_weight"])
     model.bc_q_filter = bool(hyper["bc_q_filter"])
     model.expert_labels = str(hyper["expert_labels"])
+    model.bc_steps = int(hyper["bc_steps"])
     model.set_logger(sb3_logger)
     csv_path = run_dir / "episodes.csv"
     _truncate_csv(csv_path, episode_index)

@@ -414,6 +414,11 @@ def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_read
     model.bc_weight = 1.0
     model._behaviour_cloning_step(32)
     assert "train/bc_loss" in model.logger.name_to_value
+    calls = []
+    model._behaviour_cloning_step = lambda n: calls.append(n)
+    model.bc_steps = 3
+    model.train(gradient_steps=2, batch_size=32)
+    assert calls == [32] * 6  # bc_steps cloning steps after each SAC gradient step
     env.close()
 
 
