@@ -62,7 +62,8 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
-HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos", "bc_steps": 1}
+HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
+               "bc_steps": 1}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
