@@ -63,7 +63,7 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
 
 
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
-               "bc_steps": 1}
+               "bc_steps": 1, "bc_batch_size": 0}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -316,6 +316,8 @@ class CirlSAC(SAC):
     """Clone only where the critic prefers the expert's action (False: every demonstration step)."""
     bc_steps: int = 1
     """Behaviour-cloning steps after each SAC gradient step."""
+    bc_batch_size: int = 0
+    """Transitions per behaviour-cloning step (0: SAC's batch size)."""
     expert_labels: str = "demos"
     """Which transitions the cloning step reads: ``"demos"`` (demonstrations) or ``"all"``
     (every transition with an expert label: demonstrations and the policy's own labelled steps)."""
@@ -330,7 +332,7 @@ class CirlSAC(SAC):
         super().train(gradient_steps, batch_size)
         if self.bc_weight > 0:
             for _ in range(gradient_steps * self.bc_steps):
-                self._behaviour_cloning_step(batch_size)
+                self._behaviour_cloning_step(self.bc_batch_size or batch_size)
 
     def _behaviour_cloning_step(self, batch_size: int) -> None:
         import torch as th
@@ -743,6 +745,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     model.bc_q_filter = bool(hyper["bc_q_filter"])
     model.expert_labels = str(hyper["expert_labels"])
     model.bc_steps = int(hyper["bc_steps"])
+    model.bc_batch_size = int(hyper["bc_batch_size"])
     model.set_logger(sb3_logger)
     csv_path = run_dir / "episodes.csv"
     _truncate_csv(csv_path, episode_index)

@@ -419,6 +419,10 @@ def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_read
     model.bc_steps = 3
     model.train(gradient_steps=2, batch_size=32)
     assert calls == [32] * 6  # bc_steps cloning steps after each SAC gradient step
+    calls.clear()
+    model.bc_batch_size = 512
+    model.train(gradient_steps=1, batch_size=32)
+    assert calls == [512] * 3  # a cloning batch of its own size
     env.close()
 
 
