@@ -120,7 +120,7 @@ def _cmd_demo(args) -> int:
 def _report_shares(result: dict, json_path: str | None) -> int:
     """Print a benchmark's time shares (``result["share"]``) and write the result as JSON if asked."""
     for part, share in result["share"].items():
-        print(f"  {part:11s} {100 * share:5.1f}%")
+        print(f"  {part:13s} {100 * share:5.1f}%")
     if json_path:
         Path(json_path).write_text(json.dumps(result, indent=2))
     return 0
@@ -172,10 +172,11 @@ def _cmd_bench(args) -> int:
         return _report_shares(r, args.json)
     if args.what == "train":
         from sgbench.bench.train import bench_train
+        from sgbench.registry import parse_options
 
         say = (lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else (lambda m: None)
         r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
-                        text_encoder=args.text_encoder, progress=say)
+                        text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say)
         print(f"sgbench bench train: sac-cirl on {r['task']} ({r['encoder']} encoder, {r['features']} features), "
               f"{r['steps']} steps, one process")
         print(f"  sac-cirl {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
@@ -497,6 +498,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) track")
     p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
     p.add_argument("--episodes", type=int, default=20, help="(eval) episodes to play")
+    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                   help="(train) override a [hyper] value of baselines/sac-cirl.toml, e.g. expert_labels=all")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_bench)
     return parser

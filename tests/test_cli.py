@@ -47,6 +47,13 @@ def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     assert r["encoder"] == "scene" and r["steps"] == 300 and r["features"] > 6 + 128
     assert r["steps_per_s"] > 0 and r["bare_steps_per_s"] > 0
     assert r["ratio"] == pytest.approx(r["steps_per_s"] / r["bare_steps_per_s"])
-    assert set(r["share"]) == {"environment", "sac_update", "bc_update", "other"}
+    assert set(r["share"]) == {"environment", "expert_labels", "sac_update", "bc_update", "other"}
     assert sum(r["share"].values()) == pytest.approx(1.0, abs=0.02) and r["share"]["sac_update"] > 0
+    assert r["share"]["expert_labels"] == 0.0  # the paper's imitation: demonstrations only, no labels
     assert "bare SB3 SAC" in capsys.readouterr().out
+    # with labels on every policy step their time is counted apart from the environment's
+    assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--quiet", "--json", str(path),
+                 "--hyper", "expert_labels=all"]) == 0
+    r = json.loads(path.read_text())
+    assert r["share"]["expert_labels"] > 0 and r["share"]["environment"] > 0
+    assert sum(r["share"].values()) == pytest.approx(1.0, abs=0.02)

@@ -5,7 +5,10 @@ with ``learning_starts`` lowered so that nearly every measured step trains) and 
 parts by wrapping the callables that do them: environment steps (simulation, graph
 observation, imitation, shaping, curriculum), SAC gradient steps (``SAC.train``: sampling
 the replay buffer, the graph encoder, critic and actor updates), behaviour-cloning steps,
-and the rest of SB3's loop (acting, storing transitions, callbacks). Steps/s counts the
+the control module's labels of the policy's own steps (``expert_labels = "all"`` only;
+taken out of the environment's share), and the rest of SB3's loop (acting, storing
+transitions, callbacks). ``hyper`` overrides ``[hyper]`` values as ``sgbench train
+--hyper`` does. Steps/s counts the
 time inside SB3's ``learn`` (not the start-up). In the same run, the bare baseline is stable-baselines3's own SAC with the same
 network, batch, update ratio and feature size on an environment that costs nothing
 (a flat ``Box`` observation): the ratio says what the scene-graph observation, the pooled
@@ -45,22 +48,23 @@ class _FreeEnv(gym.Env):
 
 
 def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, text_encoder: str | None = None,
-                learning_starts: int = 200, progress=print) -> dict:
+                learning_starts: int = 200, hyper: dict | None = None, progress=print) -> dict:
     """Steps/s of sac-cirl training and of the bare SB3 SAC, and sac-cirl's time split (shares of wall time)."""
     import torch
     from stable_baselines3 import SAC
 
     import sgbench.train as train
+    from sgbench.agents.oracle import OracleAgent
     from sgbench.text import DEFAULT_TEXT_ENCODER
 
     torch.set_num_threads(1)
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
     settings = train.TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
-                                   budget=steps, out=out, hyper=dict(learning_starts=learning_starts,
+                                   budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
                                                                      checkpoint_every=10 * steps))
     hyper, _ = train._hyper(settings)
     totals: dict[str, float] = defaultdict(float)
-    real = (train.CirlSAC.train, train.CirlSAC._behaviour_cloning_step, train.make_env)
+    real = (train.CirlSAC.train, train.CirlSAC._behaviour_cloning_step, train.make_env, OracleAgent.label)
     sac_train = train.SAC.train
 
     def timed_make_env(*args, **kwargs):
@@ -74,6 +78,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         train.SAC.train = timed(sac_train, "sac_update", totals)
         train.CirlSAC._behaviour_cloning_step = timed(real[1], "bc_update", totals)
         train.make_env = timed_make_env
+        OracleAgent.label = timed(real[3], "expert_labels", totals)
         progress(f"sac-cirl: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
         t0 = time.perf_counter()
         path = train.run_training(settings, progress=False, log=lambda m: None)
@@ -85,6 +90,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         train.SAC.train = sac_train
         train.CirlSAC._behaviour_cloning_step = real[1]
         train.make_env = real[2]
+        OracleAgent.label = real[3]
         shutil.rmtree(out, ignore_errors=True)
 
     progress(f"bare SB3 SAC: {steps} steps, {features['dim']} flat features, free environment")
@@ -101,5 +107,8 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     return dict(task=task, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
                 ratio=ours_steps_per_s / bare_steps_per_s,
-                share={**{k: totals[k] / learn_s for k in ("environment", "sac_update", "bc_update")},
-                       "other": max(0.0, 1.0 - sum(totals.values()) / learn_s)})
+                share={"environment": (totals["environment"] - totals["expert_labels"]) / learn_s,
+                       "expert_labels": totals["expert_labels"] / learn_s,
+                       **{k: totals[k] / learn_s for k in ("sac_update", "bc_update")},
+                       "other": max(0.0, 1.0 - (totals["environment"] + totals["sac_update"]
+                                                + totals["bc_update"]) / learn_s)})
