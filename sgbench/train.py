@@ -301,8 +301,9 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
 class CirlSAC(SAC):
     """SAC that stores the executed (expert) action of demonstration steps in the replay buffer.
 
-    With ``bc_weight`` > 0 every SAC gradient step is followed by one behaviour-cloning
-    step of the actor on a batch of demonstration transitions, with the Q-filter of Nair
+    With ``bc_weight`` > 0 every SAC gradient step is followed by ``bc_steps`` (default 1)
+    behaviour-cloning steps of the actor on a batch of demonstration transitions (with
+    ``expert_labels = "all"``: of every transition with an expert label), with the Q-filter of Nair
     et al. (2018, "Overcoming exploration in reinforcement learning with
     demonstrations"): the squared error between the actor's deterministic action and the
     expert's counts only where the critic rates the expert's action at least as high as
@@ -665,6 +666,11 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
     if unknown:
         raise ValueError(f"unknown sac-cirl hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
     hyper.update(settings.hyper)
+    if int(hyper["bc_steps"]) < 1 or int(hyper["bc_batch_size"]) < 0:
+        raise ValueError(f"need bc_steps >= 1 and bc_batch_size >= 0 (0: SAC's batch size), "
+                         f"got bc_steps={hyper['bc_steps']}, bc_batch_size={hyper['bc_batch_size']}")
+    if hyper["expert_labels"] not in ImitationWrapper.LABELS:
+        raise ValueError(f"expert_labels must be one of {ImitationWrapper.LABELS}, got {hyper['expert_labels']!r}")
     if settings.imitation_share is not None:
         hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})

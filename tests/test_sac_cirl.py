@@ -509,3 +509,14 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
     figure = tmp_path / "board" / "training" / "pole-state-sac-cirl-ground-truth-scene.png"
     assert figure in written and figure.stat().st_size > 10_000
     assert "training/pole-state-sac-cirl-ground-truth-scene.png" in (tmp_path / "board" / "README.md").read_text()
+
+
+@pytest.mark.parametrize("bad, word", [({"bc_steps": 0}, "bc_steps"), ({"bc_batch_size": -1}, "bc_batch_size"),
+                                       ({"expert_labels": "some"}, "expert_labels")])
+def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
+    from sgbench.train import TrainSettings, run_training
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", budget=50, out=str(tmp_path), hyper=bad)
+    with pytest.raises(ValueError, match=word):
+        run_training(settings, progress=False, log=lambda m: None)
+    assert not any(tmp_path.iterdir())
