@@ -37,7 +37,7 @@ def play(task: str, checkpoint: str, every: int):
             played.append((record, np.asarray(path)))
     finally:
         runner.close()
-    return meta, played
+    return played
 
 
 def main(argv=None) -> None:
@@ -64,7 +64,7 @@ def main(argv=None) -> None:
     n = len(args.checkpoints)
     fig, axes = plt.subplots(1, n, figsize=(6.5 * n, 5.5), squeeze=False)
     for k, (ax, checkpoint) in enumerate(zip(axes[0], args.checkpoints)):
-        meta, played = play(args.task, checkpoint, args.every)
+        played = play(args.task, checkpoint, args.every)
         draw_map(ax, spec)
         for record, path in played:
             colour = "tab:green" if record.success else ("tab:red" if record.collision else "tab:blue")

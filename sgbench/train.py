@@ -62,6 +62,13 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
+def _one_of(what: str, value, valid: tuple):
+    """``value`` if it is in ``valid``; else a ValueError naming ``what``."""
+    if value not in valid:
+        raise ValueError(f"{what} must be one of {valid}, got {value!r}")
+    return value
+
+
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
                "bc_steps": 1, "bc_batch_size": 0}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
@@ -101,12 +108,8 @@ class ImitationWrapper(gym.Wrapper):
 
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"imitation_share must be in [0, 1], got {share}")
-        if starts not in self.STARTS:
-            raise ValueError(f"demonstration starts must be one of {self.STARTS}, got {starts!r}")
-        if labels not in self.LABELS:
-            raise ValueError(f"expert labels must be one of {self.LABELS}, got {labels!r}")
-        self.starts = starts
-        self.labels = labels
+        self.starts = _one_of("demonstration starts", starts, self.STARTS)
+        self.labels = _one_of("expert_labels", labels, self.LABELS)
         self.share = float(share)
         self.seed = int(seed)
         self.expert = OracleAgent(env, **(expert_options or {}))
@@ -669,8 +672,7 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
     if int(hyper["bc_steps"]) < 1 or int(hyper["bc_batch_size"]) < 0:
         raise ValueError(f"need bc_steps >= 1 and bc_batch_size >= 0 (0: SAC's batch size), "
                          f"got bc_steps={hyper['bc_steps']}, bc_batch_size={hyper['bc_batch_size']}")
-    if hyper["expert_labels"] not in ImitationWrapper.LABELS:
-        raise ValueError(f"expert_labels must be one of {ImitationWrapper.LABELS}, got {hyper['expert_labels']!r}")
+    _one_of("expert_labels", hyper["expert_labels"], ImitationWrapper.LABELS)  # before any file is written
     if settings.imitation_share is not None:
         hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
