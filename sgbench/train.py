@@ -70,7 +70,8 @@ def _one_of(what: str, value, valid: tuple):
 
 
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
-               "bc_steps": 1, "bc_batch_size": 0}
+               "bc_steps": 1, "bc_batch_size": 0, "distill_steps": 0, "distill_batch_size": 256,
+               "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": []}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -313,6 +314,9 @@ class CirlSAC(SAC):
     the actor's own. ``bc_weight`` = 0 (the class default) is the paper's method:
     demonstrations reach the policy only through the shared replay buffer;
     ``baselines/sac-cirl.toml`` sets 1.0.
+
+    :meth:`distill` (``[hyper] distill_steps`` > 0, run by :func:`run_training` after the
+    budget's environment steps) fits the actor to every expert label of the replay buffer.
     """
 
     bc_weight: float = 0.0
@@ -364,6 +368,68 @@ class CirlSAC(SAC):
         self.actor.optimizer.step()
         self.logger.record("train/bc_loss", float(loss.detach()))
         self.logger.record("train/bc_kept", float(keep.mean()))
+
+    def distill(self, steps: int, batch_size: int = 256, learning_rate: float = 1e-3, fresh: bool = False,
+                progress: bool = False) -> float:
+        """Fit the actor to the expert's actions of the replay buffer, after the environment steps.
+
+        ``steps`` Adam steps (``learning_rate``, batches of ``batch_size`` drawn uniformly with
+        replacement) on the squared error between the actor's deterministic action and the
+        expert's, over every transition with an expert label (``expert_labels = "all"``) or
+        every demonstration step (``"demos"``), without the Q-filter: behaviour cloning of
+        the DAgger data set that training collected. ``fresh``: start from new weights
+        instead of the trained actor's. The critic and the entropy coefficient are left as
+        they are. Uses no environment step.
+
+        :returns: the mean squared error of the last 10% of the steps (per transition,
+            summed over the two action dimensions, in the actor's [-1, 1] action terms).
+        """
+        import torch as th
+        from tqdm import tqdm
+
+        if steps <= 0 or batch_size <= 0 or learning_rate <= 0:
+            raise ValueError(f"need steps, batch_size and learning_rate > 0, got {steps}, {batch_size}, {learning_rate}")
+        buffer = self.replay_buffer
+        flags = buffer.has_label if self.expert_labels == "all" else buffer.is_demo
+        rows, envs = np.nonzero(flags[: buffer.size()])
+        if rows.size == 0:
+            raise ValueError("nothing to distill: the replay buffer holds no expert-labelled transition")
+        actor = self.actor
+        if fresh:
+            for module in actor.modules():
+                if hasattr(module, "reset_parameters"):
+                    module.reset_parameters()
+        # A fixed graph encoder (no trainable weight) maps each observation to the same features
+        # every time: extract them once and fit only the MLP head, ~10x faster per step.
+        fixed = not any(p.requires_grad for p in actor.features_extractor.parameters())
+        targets = th.as_tensor(buffer.expert_actions[rows, envs])
+        features = None
+        if fixed:
+            with th.no_grad():
+                features = th.cat([actor.extract_features(buffer._get_samples(rows[i:i + 1024], env_indices=envs[i:i + 1024],
+                                                                              env=self._vec_normalize_env).observations,
+                                                          actor.features_extractor)
+                                   for i in range(0, rows.size, 1024)])
+        optimizer = th.optim.Adam(actor.parameters(), lr=learning_rate)
+        actor.set_training_mode(True)
+        tail = []
+        for k in tqdm(range(steps), desc="distilling the actor", unit="step", disable=not progress, mininterval=0.5):
+            pick = np.random.randint(0, rows.size, size=batch_size)
+            if fixed:
+                latent = actor.latent_pi(features[pick])
+                action = actor.action_dist.actions_from_params(actor.mu(latent), actor.log_std(latent),
+                                                               deterministic=True)
+            else:
+                obs = buffer._get_samples(rows[pick], env_indices=envs[pick], env=self._vec_normalize_env).observations
+                action = actor(obs, deterministic=True)
+            loss = ((action - targets[pick]) ** 2).sum(dim=1).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            if k >= steps - max(steps // 10, 1):
+                tail.append(float(loss.detach()))
+        self.actor.set_training_mode(False)
+        return float(np.mean(tail))
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
         buffer_action = np.array(buffer_action, copy=True)
@@ -673,10 +739,24 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
         raise ValueError(f"need bc_steps >= 1 and bc_batch_size >= 0 (0: SAC's batch size), "
                          f"got bc_steps={hyper['bc_steps']}, bc_batch_size={hyper['bc_batch_size']}")
     _one_of("expert_labels", hyper["expert_labels"], ImitationWrapper.LABELS)  # before any file is written
+    if int(hyper["distill_steps"]) < 0 or int(hyper["distill_batch_size"]) < 1 or float(hyper["distill_learning_rate"]) <= 0:
+        raise ValueError(f"need distill_steps >= 0, distill_batch_size >= 1 and distill_learning_rate > 0, got "
+                         f"distill_steps={hyper['distill_steps']}, distill_batch_size={hyper['distill_batch_size']}, "
+                         f"distill_learning_rate={hyper['distill_learning_rate']}")
+    if not all(isinstance(n, int) and n > 0 for n in hyper["actor_net_arch"]):
+        raise ValueError(f"actor_net_arch must be a list of positive layer widths ([]: net_arch), "
+                         f"got {hyper['actor_net_arch']!r}")
     if settings.imitation_share is not None:
         hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
     return hyper, cur
+
+
+def policy_net_arch(hyper: dict):
+    """SB3's ``net_arch``: ``net_arch`` for actor and critics, or ``actor_net_arch`` for the actor where set."""
+    if list(hyper["actor_net_arch"]):
+        return dict(pi=list(hyper["actor_net_arch"]), qf=list(hyper["net_arch"]))
+    return list(hyper["net_arch"])
 
 
 def run_training(settings: TrainSettings, progress: bool = True, log=print) -> str:
@@ -739,7 +819,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         policy_kwargs = dict(features_extractor_class=SceneGraphExtractor,
                              features_extractor_kwargs=dict(encoder=settings.encoder,
                                                             encoder_options=settings.encoder_options),
-                             net_arch=list(hyper["net_arch"]))
+                             net_arch=policy_net_arch(hyper))
         model = CirlSAC("MultiInputPolicy", env, learning_rate=float(hyper["learning_rate"]),
                         buffer_size=int(hyper["buffer_size"]), learning_starts=int(hyper["learning_starts"]),
                         batch_size=int(hyper["batch_size"]), tau=float(hyper["tau"]), gamma=float(hyper["gamma"]),
@@ -821,10 +901,18 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     try:
         model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
                     progress_bar=False)
-        save_resume(model, callback.episodes)
+        save_resume(model, callback.episodes)  # before distilling: an interrupted distillation starts again from here
         meta_final = dict(meta, steps_done=int(model.num_timesteps), episodes=callback.episodes,
                           curriculum_state=curriculum.state_dict() if curriculum else None,
                           steps_per_s=round(callback.steps_per_s, 1))
+        if int(hyper["distill_steps"]) > 0:
+            t0 = time.perf_counter()
+            meta_final["distill_loss"] = round(model.distill(
+                int(hyper["distill_steps"]), int(hyper["distill_batch_size"]), float(hyper["distill_learning_rate"]),
+                fresh=bool(hyper["distill_fresh"]), progress=progress), 4)
+            meta_final["distill_s"] = round(time.perf_counter() - t0, 1)
+            log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
+                f"squared error {meta_final['distill_loss']:.3f}")
         _save_checkpoint(model, final, meta_final)
     finally:
         csv_file.close()

@@ -426,6 +426,85 @@ def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_read
     env.close()
 
 
+def _labelled_model(encoder: str, steps: int = 300):
+    """A tiny CirlSAC on pole whose replay buffer holds ``steps`` expert-labelled transitions."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5, encoder=encoder,
+                             hyper={"expert_labels": "all"})
+    hyper, cur = _hyper(settings)
+    env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
+    model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
+                    replay_buffer_class=SceneGraphReplayBuffer, seed=0, device="cpu",
+                    policy_kwargs=dict(features_extractor_class=SceneGraphExtractor, net_arch=[32, 32],
+                                       features_extractor_kwargs=dict(encoder=encoder)))
+    model.expert_labels = "all"
+    model.learn(steps)
+    return model, env
+
+
+def _label_error(model) -> float:
+    import torch as th
+
+    buf = model.replay_buffer
+    rows = np.flatnonzero(buf.has_label[: buf.size(), 0])
+    with th.no_grad():
+        obs = buf._get_samples(rows, env_indices=np.zeros(rows.size, dtype=int)).observations
+        action = model.actor(obs, deterministic=True).numpy()
+    return float(((action - buf.expert_actions[rows, 0]) ** 2).sum(axis=1).mean())
+
+
+@pytest.mark.parametrize("encoder, fresh", [("scene", False), ("scene", True), ("attention", False)])
+def test_distillation_fits_the_actor_to_the_expert_labels_and_leaves_the_critic(encoder, fresh):
+    import torch as th
+
+    model, env = _labelled_model(encoder)
+    before = _label_error(model)
+    critic = [p.detach().clone() for p in model.critic.parameters()]
+    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=fresh)
+    after = _label_error(model)
+    # scene: fixed pooling, the features are extracted once; attention: learnable, they are fitted too
+    assert after < 0.5 * before, (before, after)
+    assert loss == pytest.approx(after, rel=0.5, abs=0.05)  # the reported error is the fit's
+    assert all(th.equal(a, b) for a, b in zip(critic, model.critic.parameters()))
+    env.close()
+
+
+def test_distillation_refuses_an_empty_data_set_or_bad_settings():
+    model, env = _labelled_model("scene", steps=20)
+    with pytest.raises(ValueError, match="steps, batch_size and learning_rate"):
+        model.distill(0)
+    model.replay_buffer.has_label[:] = False
+    with pytest.raises(ValueError, match="nothing to distill"):
+        model.distill(10)
+    env.close()
+
+
+def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
+    from sgbench.train import TrainSettings, read_sidecar, run_training
+
+    logs = []
+    settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
+                             hyper=dict(TINY, expert_labels="all", distill_steps=50, distill_fresh=True,
+                                        actor_net_arch=[48]))
+    path = run_training(settings, progress=False, log=logs.append)
+    meta = read_sidecar(path)
+    assert meta["steps_done"] == 300 and meta["distill_loss"] >= 0 and meta["distill_s"] > 0
+    assert any(m.startswith("distilled the actor: 50 steps") for m in logs)
+    from sgbench.train import CirlSAC
+
+    model = CirlSAC.load(path, device="cpu")
+    assert [m.out_features for m in model.actor.latent_pi if hasattr(m, "out_features")] == [48]
+    assert [m.out_features for m in model.critic.qf0 if hasattr(m, "out_features")] == [32, 32, 1]
+    # the resume checkpoint is the one before distilling: an interrupted distillation starts again from it
+    resumed = CirlSAC.load(settings.run_dir() / "resume" / "model.zip", device="cpu")
+    assert not all(np.allclose(a.detach(), b.detach())
+                   for a, b in zip(model.actor.parameters(), resumed.actor.parameters()))
+
+
 def test_replay_buffers_pickled_before_expert_labels_treat_demonstrations_as_labelled():
     import pickle
 
@@ -512,7 +591,11 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
 
 
 @pytest.mark.parametrize("bad, word", [({"bc_steps": 0}, "bc_steps"), ({"bc_batch_size": -1}, "bc_batch_size"),
-                                       ({"expert_labels": "some"}, "expert_labels")])
+                                       ({"expert_labels": "some"}, "expert_labels"),
+                                       ({"distill_steps": -1}, "distill_steps"),
+                                       ({"distill_batch_size": 0}, "distill_batch_size"),
+                                       ({"distill_learning_rate": 0}, "distill_learning_rate"),
+                                       ({"actor_net_arch": [64, 0]}, "actor_net_arch")])
 def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
     from sgbench.train import TrainSettings, run_training
 
