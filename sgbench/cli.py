@@ -181,6 +181,10 @@ def _cmd_bench(args) -> int:
               f"{r['steps']} steps, one process")
         print(f"  sac-cirl {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}")
+        if r["distill"]:
+            d = r["distill"]
+            print(f"  distillation {d['steps']} steps in {d['seconds']:.0f} s: {d['steps_per_s']:6.1f} steps/s   "
+                  f"bare MLP fit {d['bare_steps_per_s']:6.1f} steps/s   ratio {d['ratio']:.2f}")
         return _report_shares(r, args.json)
     raise SystemExit(f"unknown benchmark {args.what!r}")
 

@@ -7,7 +7,9 @@ observation, imitation, shaping, curriculum), SAC gradient steps (``SAC.train``:
 the replay buffer, the graph encoder, critic and actor updates), behaviour-cloning steps,
 the control module's labels of the policy's own steps (``expert_labels = "all"`` only;
 taken out of the environment's share), and the rest of SB3's loop (acting, storing
-transitions, callbacks). ``hyper`` overrides ``[hyper]`` values as ``sgbench train
+transitions, callbacks). With ``distill_steps`` > 0 the distillation after the budget is
+timed too, against a plain torch MLP of the actor's shape fitted on random features with
+the same steps and batch. ``hyper`` overrides ``[hyper]`` values as ``sgbench train
 --hyper`` does. Steps/s counts the
 time inside SB3's ``learn`` (not the start-up). In the same run, the bare baseline is stable-baselines3's own SAC with the same
 network, batch, update ratio and feature size on an environment that costs nothing
@@ -85,7 +87,9 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         wall = time.perf_counter() - t0
         model = train.CirlSAC.load(path, device="cpu")
         features["dim"] = int(model.policy.actor.features_extractor.features_dim)
-        learn_s = steps / float(train.read_sidecar(path)["steps_per_s"])  # the time inside SB3's learn()
+        meta = train.read_sidecar(path)
+        learn_s = steps / float(meta["steps_per_s"])  # the time inside SB3's learn()
+        distill_s = meta.get("distill_s")
     finally:
         train.SAC.train = sac_train
         train.CirlSAC._behaviour_cloning_step = real[1]
@@ -102,11 +106,33 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     bare.learn(steps)
     bare_s = time.perf_counter() - t0
 
+    distill = None
+    if distill_s:  # the distillation after the budget, against a bare torch MLP fit of the same shape
+        n, batch = int(hyper["distill_steps"]), int(hyper["distill_batch_size"])
+        widths = list(hyper["actor_net_arch"]) or list(hyper["net_arch"])
+        layers, d = [], features["dim"]
+        for w in widths:
+            layers += [torch.nn.Linear(d, w), torch.nn.ReLU()]
+            d = w
+        mlp = torch.nn.Sequential(*layers, torch.nn.Linear(d, 2), torch.nn.Tanh())
+        optimizer = torch.optim.Adam(mlp.parameters(), lr=float(hyper["distill_learning_rate"]))
+        x, y = torch.randn(4096, features["dim"]), torch.rand(4096, 2) * 2 - 1
+        progress(f"bare MLP fit: {n} Adam steps, batch {batch}, {features['dim']} -> {widths} -> 2")
+        t0 = time.perf_counter()
+        for _ in range(n):
+            pick = torch.randint(0, 4096, (batch,))
+            loss = ((mlp(x[pick]) - y[pick]) ** 2).sum(dim=1).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        bare_fit_s = time.perf_counter() - t0
+        distill = dict(steps=n, seconds=float(distill_s), steps_per_s=n / float(distill_s),
+                       bare_steps_per_s=n / bare_fit_s, ratio=bare_fit_s / float(distill_s))
     ours_steps_per_s = steps / learn_s
     bare_steps_per_s = steps / bare_s
     return dict(task=task, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
-                ratio=ours_steps_per_s / bare_steps_per_s,
+                ratio=ours_steps_per_s / bare_steps_per_s, distill=distill,
                 share={"environment": (totals["environment"] - totals["expert_labels"]) / learn_s,
                        "expert_labels": totals["expert_labels"] / learn_s,
                        **{k: totals[k] / learn_s for k in ("sac_update", "bc_update")},
