@@ -400,7 +400,7 @@ class CirlSAC(SAC):
                 if hasattr(module, "reset_parameters"):
                     module.reset_parameters()
         # A fixed graph encoder (no trainable weight) maps each observation to the same features
-        # every time: extract them once and fit only the MLP head, ~10x faster per step.
+        # every time: extract them once and fit only the MLP head.
         fixed = not any(p.requires_grad for p in actor.features_extractor.parameters())
         targets = th.as_tensor(buffer.expert_actions[rows, envs])
         features = None

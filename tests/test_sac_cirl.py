@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -503,6 +504,13 @@ def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
     resumed = CirlSAC.load(settings.run_dir() / "resume" / "model.zip", device="cpu")
     assert not all(np.allclose(a.detach(), b.detach())
                    for a, b in zip(model.actor.parameters(), resumed.actor.parameters()))
+    # killed while distilling (no final model yet): the rerun distills again from there, with no new step
+    Path(path).unlink()
+    logs.clear()
+    path = run_training(settings, progress=False, log=logs.append)
+    meta = read_sidecar(path)
+    assert meta["steps_done"] == 300 and "distill_loss" in meta
+    assert any(m.startswith("resuming") for m in logs) and any(m.startswith("distilled the actor") for m in logs)
 
 
 def test_replay_buffers_pickled_before_expert_labels_treat_demonstrations_as_labelled():
