@@ -93,6 +93,9 @@ def check_config(config: EvalConfig):
     if config.checkpoint is not None:
         if not getattr(agent_cls, "trainable", False):
             raise ValueError(f"agent {config.agent!r} is not trainable: it takes no --checkpoint")
+        if len(config.seeds) > 1:
+            raise ValueError(f"--checkpoint is one trained agent: its records carry its own training seed, "
+                             f"so give no --seeds (got {','.join(map(str, config.seeds))})")
         agent_cls.check_checkpoint(config.checkpoint, config)
     return agent_cls
 
@@ -107,15 +110,24 @@ def standard_budget(task: str, agent: str) -> int:
 
 def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_hash: str,
              checkpoint: str | None) -> RunInfo:
+    """The run a record belongs to. A trained agent's checkpoint decides its seed, budget and
+    settings (``checkpoint_run``: the training seed, the steps it trained, the settings that
+    differ from the standard ones, kept with ``agent_options``), so that two checkpoints of
+    other seeds or settings never share a run, whatever ``--seeds`` said."""
     cls = _agent_class(config.agent)
     uses_graph = getattr(cls, "uses_graph", False)
     std = standard_budget(config.task, config.agent)
+    budget = std if config.budget is None else int(config.budget)
+    agent_options = config.agent_options
+    if checkpoint is not None and hasattr(cls, "checkpoint_run"):
+        seed, budget, settings = cls.checkpoint_run(checkpoint)
+        agent_options = dict(config.agent_options, **settings)
     return RunInfo(
         task=config.task, task_spec_hash=task_spec_hash, episode_set_hash=episode_set_hash, track=config.track,
         builder=config.builder if uses_graph else "-", builder_options=config.builder_options if uses_graph else {},
         encoder=config.encoder if uses_graph else "-", encoder_options=config.encoder_options if uses_graph else {},
-        text_encoder=config.text_encoder, agent=config.agent, agent_options=config.agent_options, seed=seed,
-        budget=std if config.budget is None else int(config.budget), standard_budget=std,
+        text_encoder=config.text_encoder, agent=config.agent, agent_options=agent_options, seed=seed,
+        budget=budget, standard_budget=std,
         checkpoint=checkpoint, code_version=code_version())
 
 
@@ -258,6 +270,7 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
                 log(f"{config.agent} on {spec.name}, seed {seed}: a checkpoint of {budget} training steps")
                 checkpoint = agent_cls.train(config, seed=seed, budget=budget, out_dir=out / "checkpoints")
             run = run_info(config, seed, episode_set.content_hash, spec.content_hash, checkpoint)
+            seed = run.seed  # a checkpoint's own training seed
             store.ensure_run(run)
             run_ids.append(run.run_id)
             done = store.done_episode_ids(run.run_id)

@@ -306,6 +306,36 @@ def test_evaluate_a_checkpoint(trained, tmp_path):
     assert rc == 2 and not out.exists()
 
 
+def test_records_of_a_checkpoint_carry_its_seed_budget_and_settings(trained, tmp_path):
+    import shutil
+
+    from sgbench.evaluate import EvalConfig, evaluate
+
+    _, path = trained
+    other = tmp_path / "other" / "model.zip"  # the same weights, said to come from seed 5 with a distillation
+    other.parent.mkdir()
+    shutil.copy(path, other)
+    meta = json.loads(Path(path).with_suffix(".json").read_text())
+    meta["seed"], meta["hyper"]["distill_steps"] = 5, 77
+    other.with_suffix(".json").write_text(json.dumps(meta))
+    out = str(tmp_path / "eval")
+    runs = []
+    for checkpoint in (path, str(other)):
+        config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing",
+                            checkpoint=checkpoint, episodes=2, out=out)
+        frame = evaluate(config, progress=False, log=lambda m: None)  # --seeds left at its default, 0
+        assert len(frame) == 2 and frame["run_id"].nunique() == 1
+        runs.append(frame.iloc[0])
+    assert [int(r["seed"]) for r in runs] == [0, 5] and {int(r["budget"]) for r in runs} == {300}
+    first, second = (json.loads(r["agent_options"]) for r in runs)
+    assert first == TINY  # the settings in which the tiny training differs from the standard ones
+    assert second == dict(first, distill_steps=77)  # another configuration: its own run and leaderboard row
+    assert runs[0]["config_hash"] != runs[1]["config_hash"]
+    with pytest.raises(ValueError, match="--seeds"):
+        evaluate(EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path,
+                            seeds=(0, 1), episodes=2, out=str(tmp_path / "two")), progress=False)
+
+
 def test_standard_budget_reads_the_baseline_file():
     from sgbench.agents.sac_cirl import SacCirlAgent
     from sgbench.evaluate import standard_budget

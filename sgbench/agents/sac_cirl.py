@@ -88,6 +88,25 @@ class SacCirlAgent:
         return run_training(settings)
 
     @classmethod
+    def checkpoint_run(cls, path) -> tuple[int, int, dict]:
+        """What a record of this checkpoint must say: (training seed, training budget, settings).
+
+        The settings are those in which the checkpoint's training differs from the standard
+        ones of ``baselines/sac-cirl.toml``: ``[hyper]`` values, and ``curriculum``,
+        ``imitation`` or ``shaping`` where they were off. A checkpoint of the standard settings
+        gives ``{}``, so its records are the standard configuration's; any other is a
+        configuration of its own on the leaderboard, e.g. ``sac-cirl (curriculum=false, ...)``.
+        """
+        from sgbench.train import HYPER_ADDED, load_baseline, read_sidecar
+
+        meta = read_sidecar(path)
+        standard = dict(HYPER_ADDED, **load_baseline()["hyper"])
+        hyper = dict(HYPER_ADDED, **meta.get("hyper", {}))
+        settings = {k: hyper[k] for k in sorted(standard) if k in hyper and hyper[k] != standard[k]}
+        settings.update({k: False for k in ("curriculum", "imitation", "shaping") if meta.get(k) is False})
+        return int(meta["seed"]), int(meta["budget"]), settings
+
+    @classmethod
     def check_checkpoint(cls, path, config) -> None:
         from sgbench.train import check_identity, read_sidecar
 
