@@ -326,7 +326,8 @@ def test_records_of_a_checkpoint_carry_its_seed_budget_and_settings(trained, tmp
         frame = evaluate(config, progress=False, log=lambda m: None)  # --seeds left at its default, 0
         assert len(frame) == 2 and frame["run_id"].nunique() == 1
         runs.append(frame.iloc[0])
-    assert [int(r["seed"]) for r in runs] == [0, 5] and {int(r["budget"]) for r in runs} == {300}
+    # the steps it trained (300, or more where the resume test extended the fixture's run), not the standard 32,000
+    assert [int(r["seed"]) for r in runs] == [0, 5] and {int(r["budget"]) for r in runs} == {meta["budget"]}
     first, second = (json.loads(r["agent_options"]) for r in runs)
     assert first == TINY  # the settings in which the tiny training differs from the standard ones
     assert second == dict(first, distill_steps=77)  # another configuration: its own run and leaderboard row
