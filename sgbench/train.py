@@ -428,7 +428,7 @@ class CirlSAC(SAC):
             optimizer.step()
             if k >= steps - max(steps // 10, 1):
                 tail.append(float(loss.detach()))
-        self.actor.set_training_mode(False)
+        actor.set_training_mode(False)
         return float(np.mean(tail))
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
@@ -743,7 +743,8 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
         raise ValueError(f"need distill_steps >= 0, distill_batch_size >= 1 and distill_learning_rate > 0, got "
                          f"distill_steps={hyper['distill_steps']}, distill_batch_size={hyper['distill_batch_size']}, "
                          f"distill_learning_rate={hyper['distill_learning_rate']}")
-    if not all(isinstance(n, int) and n > 0 for n in hyper["actor_net_arch"]):
+    arch = hyper["actor_net_arch"]
+    if not (isinstance(arch, list) and all(isinstance(n, int) and n > 0 for n in arch)):
         raise ValueError(f"actor_net_arch must be a list of positive layer widths ([]: net_arch), "
                          f"got {hyper['actor_net_arch']!r}")
     if settings.imitation_share is not None:

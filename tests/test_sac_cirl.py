@@ -634,7 +634,8 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
                                        ({"distill_steps": -1}, "distill_steps"),
                                        ({"distill_batch_size": 0}, "distill_batch_size"),
                                        ({"distill_learning_rate": 0}, "distill_learning_rate"),
-                                       ({"actor_net_arch": [64, 0]}, "actor_net_arch")])
+                                       ({"actor_net_arch": [64, 0]}, "actor_net_arch"),
+                                       ({"actor_net_arch": 256}, "actor_net_arch")])
 def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
     from sgbench.train import TrainSettings, run_training
 
