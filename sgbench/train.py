@@ -71,7 +71,8 @@ def _one_of(what: str, value, valid: tuple):
 
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
                "bc_steps": 1, "bc_batch_size": 0, "distill_steps": 0, "distill_batch_size": 256,
-               "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": []}
+               "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": [],
+               "distill_net_arch": []}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -370,7 +371,7 @@ class CirlSAC(SAC):
         self.logger.record("train/bc_kept", float(keep.mean()))
 
     def distill(self, steps: int, batch_size: int = 256, learning_rate: float = 1e-3, fresh: bool = False,
-                progress: bool = False) -> float:
+                progress: bool = False, net_arch: list[int] | None = None) -> float:
         """Fit the actor to the expert's actions of the replay buffer, after the environment steps.
 
         ``steps`` Adam steps (``learning_rate``, batches of ``batch_size`` drawn uniformly with
@@ -378,8 +379,10 @@ class CirlSAC(SAC):
         expert's, over every transition with an expert label (``expert_labels = "all"``) or
         every demonstration step (``"demos"``), without the Q-filter: behaviour cloning of
         the DAgger data set that training collected. ``fresh``: start from new weights
-        instead of the trained actor's. The critic and the entropy coefficient are left as
-        they are. Uses no environment step.
+        instead of the trained actor's. ``net_arch``: the hidden widths of the distilled actor
+        where they differ from the trained actor's (needs ``fresh``): a new actor of those
+        widths replaces it, and the model saves and loads with them (``policy_kwargs``). The
+        critic and the entropy coefficient are left as they are. Uses no environment step.
 
         :returns: the mean squared error of the last 10% of the steps (per transition,
             summed over the two action dimensions, in the actor's [-1, 1] action terms).
@@ -394,6 +397,11 @@ class CirlSAC(SAC):
         rows, envs = np.nonzero(flags[: buffer.size()])
         if rows.size == 0:
             raise ValueError("nothing to distill: the replay buffer holds no expert-labelled transition")
+        if net_arch is not None and list(net_arch) != list(self.actor.net_arch):
+            if not fresh:
+                raise ValueError(f"a distilled actor of widths {list(net_arch)} (the trained one's: "
+                                 f"{list(self.actor.net_arch)}) must start from new weights: needs fresh=True")
+            self._replace_actor(list(net_arch))
         actor = self.actor
         if fresh:
             for module in actor.modules():
@@ -430,6 +438,20 @@ class CirlSAC(SAC):
                 tail.append(float(loss.detach()))
         actor.set_training_mode(False)
         return float(np.mean(tail))
+
+    def _replace_actor(self, net_arch: list[int]) -> None:
+        """A new actor with hidden widths ``net_arch`` (and its own optimizer) in place of the
+        trained one; the critics keep theirs. Set in ``policy_kwargs`` so that saved models
+        load with it."""
+        policy = self.policy
+        critic_arch = list(policy.critic_kwargs["net_arch"])
+        policy.actor_kwargs["net_arch"] = list(net_arch)
+        policy.net_arch = dict(pi=list(net_arch), qf=critic_arch)
+        self.policy_kwargs["net_arch"] = dict(policy.net_arch)
+        policy.actor = policy.make_actor()
+        policy.actor.optimizer = policy.optimizer_class(policy.actor.parameters(), lr=self.lr_schedule(1),
+                                                        **policy.optimizer_kwargs)
+        self._create_aliases()
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos):
         buffer_action = np.array(buffer_action, copy=True)
@@ -743,10 +765,13 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
         raise ValueError(f"need distill_steps >= 0, distill_batch_size >= 1 and distill_learning_rate > 0, got "
                          f"distill_steps={hyper['distill_steps']}, distill_batch_size={hyper['distill_batch_size']}, "
                          f"distill_learning_rate={hyper['distill_learning_rate']}")
-    arch = hyper["actor_net_arch"]
-    if not (isinstance(arch, list) and all(isinstance(n, int) and n > 0 for n in arch)):
-        raise ValueError(f"actor_net_arch must be a list of positive layer widths ([]: net_arch), "
-                         f"got {hyper['actor_net_arch']!r}")
+    for key, empty in (("actor_net_arch", "net_arch"), ("distill_net_arch", "the actor's")):
+        arch = hyper[key]
+        if not (isinstance(arch, list) and all(isinstance(n, int) and n > 0 for n in arch)):
+            raise ValueError(f"{key} must be a list of positive layer widths ([]: {empty}), got {arch!r}")
+    if hyper["distill_net_arch"] and int(hyper["distill_steps"]) > 0 and not hyper["distill_fresh"]:
+        raise ValueError(f"distill_net_arch={hyper['distill_net_arch']} needs distill_fresh=true: "
+                         f"an actor of new widths starts from new weights")
     if settings.imitation_share is not None:
         hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
@@ -910,7 +935,8 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
             t0 = time.perf_counter()
             meta_final["distill_loss"] = round(model.distill(
                 int(hyper["distill_steps"]), int(hyper["distill_batch_size"]), float(hyper["distill_learning_rate"]),
-                fresh=bool(hyper["distill_fresh"]), progress=progress), 4)
+                fresh=bool(hyper["distill_fresh"]), progress=progress,
+                net_arch=list(hyper["distill_net_arch"]) or None), 4)
             meta_final["distill_s"] = round(time.perf_counter() - t0, 1)
             log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
                 f"squared error {meta_final['distill_loss']:.3f}")

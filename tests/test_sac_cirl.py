@@ -515,6 +515,48 @@ def test_distillation_refuses_an_empty_data_set_or_bad_settings():
     env.close()
 
 
+def _widths(mlp) -> list[int]:
+    return [m.out_features for m in mlp if hasattr(m, "out_features")]
+
+
+def test_distillation_into_an_actor_of_other_widths_replaces_it_and_saves_with_it(tmp_path):
+    import torch as th
+
+    from sgbench.train import CirlSAC
+
+    model, env = _labelled_model("scene")
+    critic = [p.detach().clone() for p in model.critic.parameters()]
+    with pytest.raises(ValueError, match="fresh"):
+        model.distill(10, net_arch=[48, 24])
+    assert _widths(model.actor.latent_pi) == [32, 32]  # refused before anything changed
+    before = _label_error(model)
+    model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, net_arch=[48, 24])
+    assert _widths(model.actor.latent_pi) == [48, 24] and model.policy.actor is model.actor
+    assert _label_error(model) < 0.5 * before  # the new actor is the one fitted, and the one that acts
+    assert all(th.equal(a, b) for a, b in zip(critic, model.critic.parameters()))
+    model.save(tmp_path / "m.zip")
+    loaded = CirlSAC.load(tmp_path / "m.zip", device="cpu")
+    assert _widths(loaded.actor.latent_pi) == [48, 24] and _widths(loaded.critic.qf0) == [32, 32, 1]
+    obs = model.replay_buffer._get_samples(np.arange(8), env_indices=np.zeros(8, dtype=int)).observations
+    with th.no_grad():
+        assert th.allclose(loaded.actor(obs, deterministic=True), model.actor(obs, deterministic=True))
+    env.close()
+
+
+def test_training_distills_into_a_student_of_its_own_widths(tmp_path):
+    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.train import CirlSAC, TrainSettings, run_training
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
+                             hyper=dict(TINY, expert_labels="all", distill_steps=50, distill_fresh=True,
+                                        distill_net_arch=[40]))
+    path = run_training(settings, progress=False, log=lambda m: None)
+    assert _widths(CirlSAC.load(path, device="cpu").actor.latent_pi) == [40]
+    # the SAC actor that collected the data kept the trained widths (the resume checkpoint's)
+    assert _widths(CirlSAC.load(settings.run_dir() / "resume" / "model.zip", device="cpu").actor.latent_pi) == [32, 32]
+    assert SacCirlAgent.checkpoint_run(path)[2]["distill_net_arch"] == [40]
+
+
 def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
     from sgbench.train import TrainSettings, read_sidecar, run_training
 
@@ -635,7 +677,9 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
                                        ({"distill_batch_size": 0}, "distill_batch_size"),
                                        ({"distill_learning_rate": 0}, "distill_learning_rate"),
                                        ({"actor_net_arch": [64, 0]}, "actor_net_arch"),
-                                       ({"actor_net_arch": 256}, "actor_net_arch")])
+                                       ({"actor_net_arch": 256}, "actor_net_arch"),
+                                       ({"distill_net_arch": [0]}, "distill_net_arch"),
+                                       ({"distill_steps": 10, "distill_net_arch": [64]}, "distill_fresh")])
 def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
     from sgbench.train import TrainSettings, run_training
 

@@ -109,7 +109,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     distill = None
     if distill_s:  # the distillation after the budget, against a bare torch MLP fit of the same shape
         n, batch = int(hyper["distill_steps"]), int(hyper["distill_batch_size"])
-        widths = list(hyper["actor_net_arch"]) or list(hyper["net_arch"])
+        widths = list(hyper.get("distill_net_arch") or []) or list(hyper["actor_net_arch"]) or list(hyper["net_arch"])
         layers, d = [], features["dim"]
         for w in widths:
             layers += [torch.nn.Linear(d, w), torch.nn.ReLU()]
