@@ -72,7 +72,7 @@ def _one_of(what: str, value, valid: tuple):
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
                "bc_steps": 1, "bc_batch_size": 0, "distill_steps": 0, "distill_batch_size": 256,
                "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": [],
-               "distill_net_arch": []}
+               "distill_net_arch": [], "distill_standardize": False}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -371,7 +371,7 @@ class CirlSAC(SAC):
         self.logger.record("train/bc_kept", float(keep.mean()))
 
     def distill(self, steps: int, batch_size: int = 256, learning_rate: float = 1e-3, fresh: bool = False,
-                progress: bool = False, net_arch: list[int] | None = None) -> float:
+                progress: bool = False, net_arch: list[int] | None = None, standardize: bool = False) -> float:
         """Fit the actor to the expert's actions of the replay buffer, after the environment steps.
 
         ``steps`` Adam steps (``learning_rate``, batches of ``batch_size`` drawn uniformly with
@@ -383,6 +383,13 @@ class CirlSAC(SAC):
         where they differ from the trained actor's (needs ``fresh``): a new actor of those
         widths replaces it, and the model saves and loads with them (``policy_kwargs``). The
         critic and the entropy coefficient are left as they are. Uses no environment step.
+
+        ``standardize`` (fixed encoders only): fit the actor's first layer on the features
+        standardized over the data set (zero mean, unit variance), leaving out the features
+        that do not vary across it (on ``pole`` 772 of 780: the graph and the command are the
+        same in every episode), then fold the scaling back into that layer's weights, which
+        get zero weight on the left-out features. The actor then takes the raw features as
+        before. Better conditioned, and each step multiplies only the features that vary.
 
         :returns: the mean squared error of the last 10% of the steps (per transition,
             summed over the two action dimensions, in the actor's [-1, 1] action terms).
@@ -418,13 +425,27 @@ class CirlSAC(SAC):
                                                                               env=self._vec_normalize_env).observations,
                                                           actor.features_extractor)
                                    for i in range(0, rows.size, 1024)])
-        optimizer = th.optim.Adam(actor.parameters(), lr=learning_rate)
+        head, first = actor.latent_pi, None
+        if fixed and standardize and len(actor.latent_pi) and isinstance(actor.latent_pi[0], th.nn.Linear):
+            first = actor.latent_pi[0]
+            mean, std = features.mean(dim=0), features.std(dim=0)
+            varies = std > 1e-5 * (1.0 + mean.abs())
+            scale = std[varies]
+            features = (features[:, varies] - mean[varies]) / scale
+            inner = th.nn.Linear(int(varies.sum()), first.out_features)  # fresh: its own initialization
+            if not fresh:
+                with th.no_grad():  # on this data set the same function of the features as `first`
+                    inner.weight.copy_(first.weight[:, varies] * scale)
+                    inner.bias.copy_(first.bias + first.weight @ mean)
+            head = th.nn.Sequential(inner, *actor.latent_pi[1:])
+        params = [p for name, p in actor.named_parameters() if first is None or not name.startswith("latent_pi.0.")]
+        optimizer = th.optim.Adam(params + ([] if first is None else list(inner.parameters())), lr=learning_rate)
         actor.set_training_mode(True)
         tail = []
         for k in tqdm(range(steps), desc="distilling the actor", unit="step", disable=not progress, mininterval=0.5):
             pick = np.random.randint(0, rows.size, size=batch_size)
             if fixed:
-                latent = actor.latent_pi(features[pick])
+                latent = head(features[pick])
                 action = actor.action_dist.actions_from_params(actor.mu(latent), actor.log_std(latent),
                                                                deterministic=True)
             else:
@@ -436,6 +457,12 @@ class CirlSAC(SAC):
             optimizer.step()
             if k >= steps - max(steps // 10, 1):
                 tail.append(float(loss.detach()))
+        if first is not None:  # fold the standardization into the first layer: it takes the raw features again
+            with th.no_grad():
+                weight = inner.weight / scale
+                first.weight.zero_()
+                first.weight[:, varies] = weight
+                first.bias.copy_(inner.bias - weight @ mean[varies])
         actor.set_training_mode(False)
         return float(np.mean(tail))
 
@@ -936,7 +963,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
             meta_final["distill_loss"] = round(model.distill(
                 int(hyper["distill_steps"]), int(hyper["distill_batch_size"]), float(hyper["distill_learning_rate"]),
                 fresh=bool(hyper["distill_fresh"]), progress=progress,
-                net_arch=list(hyper["distill_net_arch"]) or None), 4)
+                net_arch=list(hyper["distill_net_arch"]) or None, standardize=bool(hyper["distill_standardize"])), 4)
             meta_final["distill_s"] = round(time.perf_counter() - t0, 1)
             log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
                 f"squared error {meta_final['distill_loss']:.3f}")

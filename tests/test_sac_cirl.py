@@ -505,6 +505,27 @@ def test_distillation_fits_the_actor_to_the_expert_labels_and_leaves_the_critic(
     env.close()
 
 
+def test_standardized_distillation_fits_and_folds_back_into_an_actor_of_the_raw_features():
+    import torch as th
+
+    model, env = _labelled_model("scene")
+    buf = model.replay_buffer
+    obs = buf._get_samples(np.arange(64), env_indices=np.zeros(64, dtype=int)).observations
+    with th.no_grad():
+        start = model.actor(obs, deterministic=True).clone()
+    # no learning: standardizing, leaving out the constant features and folding back is the same function
+    model.distill(3, batch_size=16, learning_rate=1e-12, standardize=True)
+    with th.no_grad():
+        assert th.allclose(model.actor(obs, deterministic=True), start, atol=1e-5)
+    first = model.actor.latent_pi[0].weight
+    assert (first == 0).all(dim=0).any()  # the pole's constant graph and command features get no weight
+    before = _label_error(model)
+    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, standardize=True)
+    after = _label_error(model)  # through the actor on raw observations: the folded layer is the fitted one
+    assert after < 0.5 * before and loss == pytest.approx(after, rel=0.5, abs=0.05), (before, after, loss)
+    env.close()
+
+
 def test_distillation_refuses_an_empty_data_set_or_bad_settings():
     model, env = _labelled_model("scene", steps=20)
     with pytest.raises(ValueError, match="steps, batch_size and learning_rate"):
