@@ -366,7 +366,7 @@ def _cmd_train(args) -> int:
     settings = TrainSettings(
         task=args.task, builder=args.builder, builder_options=parse_options(args.builder_opt),
         encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
-        track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=not args.no_curriculum,
+        track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=args.curriculum,
         imitation=not args.no_imitation, imitation_share=args.imitation_share, shaping=not args.no_shaping,
         hyper=parse_options(args.hyper))
     path = run_training(settings, progress=not args.quiet)
@@ -451,7 +451,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--budget", type=int, default=None, help="environment steps (default: baselines/sac-cirl.toml)")
     p.add_argument("--out", default="runs/train")
-    p.add_argument("--no-curriculum", action="store_true", help="the task's own start distribution")
+    cur = p.add_mutually_exclusive_group()
+    cur.add_argument("--curriculum", dest="curriculum", action="store_true", default=None,
+                     help="the paper's (R, phi) curriculum (default: [train] curriculum of baselines/sac-cirl.toml)")
+    cur.add_argument("--no-curriculum", dest="curriculum", action="store_false",
+                     help="the task's own start distribution")
     p.add_argument("--no-imitation", action="store_true", help="no control-module demonstrations")
     p.add_argument("--imitation-share", type=float, default=None, help="share of demonstration episodes (0.3)")
     p.add_argument("--no-shaping", action="store_true",

@@ -51,15 +51,28 @@ CSV_COLUMNS = ("episode", "steps", "length", "level_R", "level_phi", "demo", "su
 
 
 def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
-    """The parsed ``baselines/sac-cirl.toml``: ``hyper``, ``curriculum`` and ``budgets`` tables."""
+    """The parsed ``baselines/sac-cirl.toml``: ``train``, ``hyper``, ``curriculum`` and ``budgets`` tables."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"sac-cirl baseline file {path} is missing")
     with path.open("rb") as f:
         data = tomllib.load(f)
-    for table in ("hyper", "curriculum", "budgets"):
+    for table in ("train", "hyper", "curriculum", "budgets"):
         data.setdefault(table, {})
+    unknown = set(data["train"]) - set(TRAIN_DEFAULTS)
+    if unknown:
+        raise ValueError(f"{path}: unknown [train] keys {sorted(unknown)}; valid: {sorted(TRAIN_DEFAULTS)}")
     return data
+
+
+TRAIN_DEFAULTS = {"curriculum": True}
+"""``[train]`` switches of the baseline file (what ``sgbench train`` does unless told otherwise), and
+their value where the file does not set them."""
+
+
+def standard_switches() -> dict:
+    """The standard training switches: :data:`TRAIN_DEFAULTS` with the ``[train]`` table of the baseline file."""
+    return dict(TRAIN_DEFAULTS, **load_baseline()["train"])
 
 
 def _one_of(what: str, value, valid: tuple):
@@ -506,7 +519,8 @@ class TrainSettings:
     seed: int = 0
     budget: int | None = None
     out: str = "runs/train"
-    curriculum: bool = True
+    curriculum: bool | None = None
+    """The (R, phi) curriculum on or off; None: the baseline file's ``[train] curriculum``."""
     imitation: bool = True
     imitation_share: float | None = None
     shaping: bool = True
@@ -515,6 +529,10 @@ class TrainSettings:
     """Overrides of the ``[hyper]`` table of ``baselines/sac-cirl.toml``."""
     curriculum_options: dict = field(default_factory=dict)
     """Overrides of the ``[curriculum]`` table."""
+
+    def __post_init__(self):
+        if self.curriculum is None:
+            self.curriculum = bool(standard_switches()["curriculum"])
 
     def identity(self) -> dict:
         """What a checkpoint must match to be evaluated or resumed under these settings."""

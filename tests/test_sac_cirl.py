@@ -708,3 +708,30 @@ def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, b
     with pytest.raises(ValueError, match=word):
         run_training(settings, progress=False, log=lambda m: None)
     assert not any(tmp_path.iterdir())
+
+
+def test_the_curriculum_default_is_the_baseline_files_and_the_flags_override_it(monkeypatch, tmp_path):
+    import sgbench.train as train
+    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.cli import build_parser
+
+    real = train.load_baseline
+    for standard in (True, False):
+        monkeypatch.setattr(train, "load_baseline", lambda *a, s=standard: {**real(*a), "train": {"curriculum": s}})
+        assert train.TrainSettings(task="pole").curriculum is standard
+        for flags, want in (([], standard), (["--curriculum"], True), (["--no-curriculum"], False)):
+            args = build_parser().parse_args(["train", "--task", "pole", *flags])
+            assert args.curriculum in (None, True, False)
+            assert train.TrainSettings(task="pole", curriculum=args.curriculum).curriculum is want, flags
+        # a checkpoint's records name its curriculum only where it is not the standard one
+        meta = {"seed": 0, "budget": 10, "curriculum": True, "imitation": True, "shaping": True, "hyper": {}}
+        (tmp_path / "m.zip").write_bytes(b"")
+        (tmp_path / "m.json").write_text(__import__("json").dumps(meta))
+        settings = SacCirlAgent.checkpoint_run(tmp_path / "m.zip")[2]
+        assert ("curriculum" in settings) is (not standard) and settings.get("curriculum", True) is True
+    with pytest.raises(ValueError, match="curriculm"):
+        bad = tmp_path / "bad.toml"
+        bad.write_text("[train]\ncurriculm = false\n")
+        real(bad)
+    with pytest.raises(SystemExit):  # both at once is refused by the parser
+        build_parser().parse_args(["train", "--task", "pole", "--curriculum", "--no-curriculum"])

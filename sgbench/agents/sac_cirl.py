@@ -21,7 +21,7 @@ def _settings(config, seed: int, budget: int | None, out_dir):
     return TrainSettings(task=config.task, builder=config.builder, builder_options=dict(config.builder_options),
                          encoder=config.encoder, encoder_options=dict(config.encoder_options),
                          text_encoder=config.text_encoder, track=config.track, seed=int(seed), budget=budget,
-                         out=str(out_dir), curriculum=bool(options.get("curriculum", True)),
+                         out=str(out_dir), curriculum=None if options.get("curriculum") is None else bool(options["curriculum"]),
                          imitation=bool(options.get("imitation", True)),
                          imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)))
 
@@ -93,17 +93,19 @@ class SacCirlAgent:
 
         The settings are those in which the checkpoint's training differs from the standard
         ones of ``baselines/sac-cirl.toml``: ``[hyper]`` values, and ``curriculum``,
-        ``imitation`` or ``shaping`` where they were off. A checkpoint of the standard settings
-        gives ``{}``, so its records are the standard configuration's; any other is a
+        ``imitation`` or ``shaping`` where they differ from the standard switches (``[train]``;
+        imitation and shaping on). A checkpoint of the standard settings gives ``{}``, so its records are the standard configuration's; any other is a
         configuration of its own on the leaderboard, e.g. ``sac-cirl (curriculum=false, ...)``.
         """
-        from sgbench.train import HYPER_ADDED, load_baseline, read_sidecar
+        from sgbench.train import HYPER_ADDED, load_baseline, read_sidecar, standard_switches
 
         meta = read_sidecar(path)
         standard = dict(HYPER_ADDED, **load_baseline()["hyper"])
         hyper = dict(HYPER_ADDED, **meta.get("hyper", {}))
         settings = {k: hyper[k] for k in sorted(standard) if k in hyper and hyper[k] != standard[k]}
-        settings.update({k: False for k in ("curriculum", "imitation", "shaping") if meta.get(k) is False})
+        switches = dict(standard_switches(), imitation=True, shaping=True)
+        settings.update({k: meta[k] for k in ("curriculum", "imitation", "shaping")
+                         if k in meta and meta[k] != switches[k]})
         return int(meta["seed"]), int(meta["budget"]), settings
 
     @classmethod
