@@ -385,24 +385,29 @@ class CirlSAC(SAC):
 
     def distill(self, steps: int, batch_size: int = 256, learning_rate: float = 1e-3, fresh: bool = False,
                 progress: bool = False, net_arch: list[int] | None = None, standardize: bool = False) -> float:
-        """Fit the actor to the expert's actions of the replay buffer, after the environment steps.
+        """Fit the actor's head to the expert's actions of the replay buffer, after the environment steps.
 
         ``steps`` Adam steps (``learning_rate``, batches of ``batch_size`` drawn uniformly with
         replacement) on the squared error between the actor's deterministic action and the
         expert's, over every transition with an expert label (``expert_labels = "all"``) or
         every demonstration step (``"demos"``), without the Q-filter: behaviour cloning of
-        the DAgger data set that training collected. ``fresh``: start from new weights
-        instead of the trained actor's. ``net_arch``: the hidden widths of the distilled actor
-        where they differ from the trained actor's (needs ``fresh``): a new actor of those
-        widths replaces it, and the model saves and loads with them (``policy_kwargs``). The
-        critic and the entropy coefficient are left as they are. Uses no environment step.
+        the DAgger data set that training collected. Uses no environment step.
 
-        ``standardize`` (fixed encoders only): fit the actor's first layer on the features
-        standardized over the data set (zero mean, unit variance), leaving out the features
-        that do not vary across it (on ``pole`` 772 of 780: the graph and the command are the
-        same in every episode), then fold the scaling back into that layer's weights, which
-        get zero weight on the left-out features. The actor then takes the raw features as
-        before. Better conditioned, and each step multiplies only the features that vary.
+        The actor's features extractor (the graph encoder and the state features) is kept as
+        training left it, a learnable encoder included: the features of the data set are
+        extracted once, and only the MLP head (hidden layers, mean and log-std) is fitted.
+        ``fresh``: the head starts from new weights instead of the trained actor's.
+        ``net_arch``: the head's hidden widths where they differ from the trained actor's
+        (needs ``fresh``): a new actor of those widths, on the same extractor, replaces it, and
+        the model saves and loads with them (``policy_kwargs``). The critics and the entropy
+        coefficient are left as they are.
+
+        ``standardize``: fit the head's first layer on the features standardized over the data
+        set (zero mean, unit variance), leaving out the features that do not vary across it
+        (on ``pole`` 772 of 780: the graph and the command are the same in every episode), then
+        fold the scaling back into that layer, which gets zero weight on the left-out features.
+        The actor then takes the raw features as before. Better conditioned, and each step
+        multiplies only the features that vary.
 
         :returns: the mean squared error of the last 10% of the steps (per transition,
             summed over the two action dimensions, in the actor's [-1, 1] action terms).
@@ -423,23 +428,21 @@ class CirlSAC(SAC):
                                  f"{list(self.actor.net_arch)}) must start from new weights: needs fresh=True")
             self._replace_actor(list(net_arch))
         actor = self.actor
+        head_modules = (actor.latent_pi, actor.mu, actor.log_std)
         if fresh:
-            for module in actor.modules():
-                if hasattr(module, "reset_parameters"):
-                    module.reset_parameters()
-        # A fixed graph encoder (no trainable weight) maps each observation to the same features
-        # every time: extract them once and fit only the MLP head.
-        fixed = not any(p.requires_grad for p in actor.features_extractor.parameters())
+            for part in head_modules:
+                for module in part.modules():
+                    if hasattr(module, "reset_parameters"):
+                        module.reset_parameters()
         targets = th.as_tensor(buffer.expert_actions[rows, envs])
-        features = None
-        if fixed:
-            with th.no_grad():
-                features = th.cat([actor.extract_features(buffer._get_samples(rows[i:i + 1024], env_indices=envs[i:i + 1024],
-                                                                              env=self._vec_normalize_env).observations,
-                                                          actor.features_extractor)
-                                   for i in range(0, rows.size, 1024)])
-        head, first = actor.latent_pi, None
-        if fixed and standardize and len(actor.latent_pi) and isinstance(actor.latent_pi[0], th.nn.Linear):
+        actor.set_training_mode(False)
+        with th.no_grad():  # the extractor is not fitted: each transition's features once
+            features = th.cat([actor.extract_features(buffer._get_samples(rows[i:i + 1024], env_indices=envs[i:i + 1024],
+                                                                          env=self._vec_normalize_env).observations,
+                                                      actor.features_extractor)
+                               for i in range(0, rows.size, 1024)])
+        hidden, first = actor.latent_pi, None
+        if standardize and len(actor.latent_pi) and isinstance(actor.latent_pi[0], th.nn.Linear):
             first = actor.latent_pi[0]
             mean, std = features.mean(dim=0), features.std(dim=0)
             varies = std > 1e-5 * (1.0 + mean.abs())
@@ -450,20 +453,14 @@ class CirlSAC(SAC):
                 with th.no_grad():  # on this data set the same function of the features as `first`
                     inner.weight.copy_(first.weight[:, varies] * scale)
                     inner.bias.copy_(first.bias + first.weight @ mean)
-            head = th.nn.Sequential(inner, *actor.latent_pi[1:])
-        params = [p for name, p in actor.named_parameters() if first is None or not name.startswith("latent_pi.0.")]
-        optimizer = th.optim.Adam(params + ([] if first is None else list(inner.parameters())), lr=learning_rate)
-        actor.set_training_mode(True)
+            hidden = th.nn.Sequential(inner, *actor.latent_pi[1:])
+        params = [p for part in (hidden, actor.mu, actor.log_std) for p in part.parameters()]
+        optimizer = th.optim.Adam(params, lr=learning_rate)
         tail = []
         for k in tqdm(range(steps), desc="distilling the actor", unit="step", disable=not progress, mininterval=0.5):
             pick = np.random.randint(0, rows.size, size=batch_size)
-            if fixed:
-                latent = head(features[pick])
-                action = actor.action_dist.actions_from_params(actor.mu(latent), actor.log_std(latent),
-                                                               deterministic=True)
-            else:
-                obs = buffer._get_samples(rows[pick], env_indices=envs[pick], env=self._vec_normalize_env).observations
-                action = actor(obs, deterministic=True)
+            latent = hidden(features[pick])
+            action = actor.action_dist.actions_from_params(actor.mu(latent), actor.log_std(latent), deterministic=True)
             loss = ((action - targets[pick]) ** 2).sum(dim=1).mean()
             optimizer.zero_grad()
             loss.backward()
@@ -476,19 +473,18 @@ class CirlSAC(SAC):
                 first.weight.zero_()
                 first.weight[:, varies] = weight
                 first.bias.copy_(inner.bias - weight @ mean[varies])
-        actor.set_training_mode(False)
         return float(np.mean(tail))
 
     def _replace_actor(self, net_arch: list[int]) -> None:
-        """A new actor with hidden widths ``net_arch`` (and its own optimizer) in place of the
-        trained one; the critics keep theirs. Set in ``policy_kwargs`` so that saved models
+        """A new actor with hidden widths ``net_arch`` (and its own optimizer) on the trained
+        actor's features extractor, in place of the trained actor; the critics keep theirs. Set in ``policy_kwargs`` so that saved models
         load with it."""
         policy = self.policy
         critic_arch = list(policy.critic_kwargs["net_arch"])
         policy.actor_kwargs["net_arch"] = list(net_arch)
         policy.net_arch = dict(pi=list(net_arch), qf=critic_arch)
         self.policy_kwargs["net_arch"] = dict(policy.net_arch)
-        policy.actor = policy.make_actor()
+        policy.actor = policy.make_actor(policy.actor.features_extractor)  # the trained encoder stays
         policy.actor.optimizer = policy.optimizer_class(policy.actor.parameters(), lr=self.lr_schedule(1),
                                                         **policy.optimizer_kwargs)
         self._create_aliases()

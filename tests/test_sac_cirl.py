@@ -496,12 +496,15 @@ def test_distillation_fits_the_actor_to_the_expert_labels_and_leaves_the_critic(
     model, env = _labelled_model(encoder)
     before = _label_error(model)
     critic = [p.detach().clone() for p in model.critic.parameters()]
+    extractor = [p.detach().clone() for p in model.actor.features_extractor.parameters()]
+    assert bool(extractor) is (encoder == "attention")
     loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=fresh)
     after = _label_error(model)
-    # scene: fixed pooling, the features are extracted once; attention: learnable, they are fitted too
     assert after < 0.5 * before, (before, after)
     assert loss == pytest.approx(after, rel=0.5, abs=0.05)  # the reported error is the fit's
     assert all(th.equal(a, b) for a, b in zip(critic, model.critic.parameters()))
+    # the encoder stays as training left it (a learnable one too): only the head is fitted
+    assert all(th.equal(a, b) for a, b in zip(extractor, model.actor.features_extractor.parameters()))
     env.close()
 
 
@@ -551,8 +554,10 @@ def test_distillation_into_an_actor_of_other_widths_replaces_it_and_saves_with_i
         model.distill(10, net_arch=[48, 24])
     assert _widths(model.actor.latent_pi) == [32, 32]  # refused before anything changed
     before = _label_error(model)
+    extractor = model.actor.features_extractor
     model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, net_arch=[48, 24])
     assert _widths(model.actor.latent_pi) == [48, 24] and model.policy.actor is model.actor
+    assert model.actor.features_extractor is extractor  # the new head sits on the trained extractor
     assert _label_error(model) < 0.5 * before  # the new actor is the one fitted, and the one that acts
     assert all(th.equal(a, b) for a, b in zip(critic, model.critic.parameters()))
     model.save(tmp_path / "m.zip")
