@@ -454,6 +454,7 @@ class CirlSAC(SAC):
                     inner.weight.copy_(first.weight[:, varies] * scale)
                     inner.bias.copy_(first.bias + first.weight @ mean)
             hidden = th.nn.Sequential(inner, *actor.latent_pi[1:])
+        self.distill_inputs = int(features.shape[1])  # what the first layer is fitted on (bench train's bare fit)
         params = [p for part in (hidden, actor.mu, actor.log_std) for p in part.parameters()]
         optimizer = th.optim.Adam(params, lr=learning_rate)
         tail = []
@@ -979,6 +980,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
                 fresh=bool(hyper["distill_fresh"]), progress=progress,
                 net_arch=list(hyper["distill_net_arch"]) or None, standardize=bool(hyper["distill_standardize"])), 4)
             meta_final["distill_s"] = round(time.perf_counter() - t0, 1)
+            meta_final["distill_inputs"] = model.distill_inputs
             log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
                 f"squared error {meta_final['distill_loss']:.3f}")
         _save_checkpoint(model, final, meta_final)

@@ -1,6 +1,7 @@
 """The command line as a user runs it."""
 
 import json
+import re
 
 import pytest
 
@@ -60,8 +61,13 @@ def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     assert r["distill"] is None
     # a distillation after the budget is timed against a bare MLP fit of the same steps and shape
     assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--json", str(path),
-                 "--hyper", "expert_labels=all", "--hyper", "distill_steps=40", "--hyper", "actor_net_arch=[64]"]) == 0
+                 "--hyper", "expert_labels=all", "--hyper", "distill_steps=40", "--hyper", "actor_net_arch=[64]",
+                 "--hyper", "distill_standardize=true"]) == 0
     d = json.loads(path.read_text())["distill"]
     assert d["steps"] == 40 and d["seconds"] > 0 and d["bare_steps_per_s"] > 0
     assert d["ratio"] == pytest.approx(d["steps_per_s"] / d["bare_steps_per_s"], rel=1e-6)
-    assert "distillation 40 steps" in capsys.readouterr().out
+    out, err = capsys.readouterr()
+    assert "distillation 40 steps" in out
+    # standardized: the bare fit has as many inputs as the features that vary (pole: fewer than all)
+    inputs = int(re.search(r"bare MLP fit: 40 Adam steps, batch \d+, (\d+) -> \[64\] -> 4", err).group(1))
+    assert 0 < inputs < json.loads(path.read_text())["features"]

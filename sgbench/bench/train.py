@@ -8,8 +8,8 @@ the replay buffer, the graph encoder, critic and actor updates), behaviour-cloni
 the control module's labels of the policy's own steps (``expert_labels = "all"`` only;
 taken out of the environment's share), and the rest of SB3's loop (acting, storing
 transitions, callbacks). With ``distill_steps`` > 0 the distillation after the budget is
-timed too, against a plain torch MLP of the actor's shape fitted on random features with
-the same steps and batch. ``hyper`` overrides ``[hyper]`` values as ``sgbench train
+timed too, against a plain torch MLP of the actor's head (the distilled widths, on as many
+inputs as the distillation fits) fitted on random features with the same steps and batch. ``hyper`` overrides ``[hyper]`` values as ``sgbench train
 --hyper`` does. Steps/s counts the
 time inside SB3's ``learn`` (not the start-up). In the same run, the bare baseline is stable-baselines3's own SAC with the same
 network, batch, update ratio and feature size on an environment that costs nothing
@@ -89,7 +89,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         features["dim"] = int(model.policy.actor.features_extractor.features_dim)
         meta = train.read_sidecar(path)
         learn_s = steps / float(meta["steps_per_s"])  # the time inside SB3's learn()
-        distill_s = meta.get("distill_s")
+        distill_s, distill_inputs = meta.get("distill_s"), meta.get("distill_inputs")
     finally:
         train.SAC.train = sac_train
         train.CirlSAC._behaviour_cloning_step = real[1]
@@ -110,18 +110,19 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     if distill_s:  # the distillation after the budget, against a bare torch MLP fit of the same shape
         n, batch = int(hyper["distill_steps"]), int(hyper["distill_batch_size"])
         widths = list(hyper.get("distill_net_arch") or []) or list(hyper["actor_net_arch"]) or list(hyper["net_arch"])
-        layers, d = [], features["dim"]
+        inputs = int(distill_inputs or features["dim"])  # distill_standardize fits only the features that vary
+        layers, d = [], inputs
         for w in widths:
             layers += [torch.nn.Linear(d, w), torch.nn.ReLU()]
             d = w
-        mlp = torch.nn.Sequential(*layers, torch.nn.Linear(d, 2), torch.nn.Tanh())
+        mlp = torch.nn.Sequential(*layers, torch.nn.Linear(d, 4))  # the actor's head: mean and log-std (2 + 2)
         optimizer = torch.optim.Adam(mlp.parameters(), lr=float(hyper["distill_learning_rate"]))
-        x, y = torch.randn(4096, features["dim"]), torch.rand(4096, 2) * 2 - 1
-        progress(f"bare MLP fit: {n} Adam steps, batch {batch}, {features['dim']} -> {widths} -> 2")
+        x, y = torch.randn(4096, inputs), torch.rand(4096, 2) * 2 - 1
+        progress(f"bare MLP fit: {n} Adam steps, batch {batch}, {inputs} -> {widths} -> 4")
         t0 = time.perf_counter()
         for _ in range(n):
             pick = torch.randint(0, 4096, (batch,))
-            loss = ((mlp(x[pick]) - y[pick]) ** 2).sum(dim=1).mean()
+            loss = ((torch.tanh(mlp(x[pick])[:, :2]) - y[pick]) ** 2).sum(dim=1).mean()
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
