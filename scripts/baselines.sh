@@ -8,7 +8,7 @@
 # (baselines/sac-cirl.toml), or takes the shipped checkpoint of baselines/checkpoints/ where one
 # matches, then plays the task's frozen episode set. JOBS runs go side by side (default 2: one
 # per core). Everything resumes: rerun the same command after an interruption and finished
-# trainings and recorded episodes are kept. Records: runs/baselines/<task>/<run>/records.sqlite.
+# trainings and recorded episodes are kept. Records: runs/grid/<task>/<run>/records.sqlite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SGBENCH=${SGBENCH:-.venv/bin/sgbench}
@@ -17,7 +17,7 @@ SEEDS=${SEEDS:-"0 1 2"}
 JOBS=${JOBS:-2}
 # the shipped configuration first, then the other graph encoders, the graph-free baseline, noisy graphs
 CONFIGS=${CONFIGS:-"ground-truth:scene ground-truth:target ground-truth:none ground-truth:attention noisy:scene noisy:target noisy:attention"}
-OUT=${OUT:-runs/baselines}
+OUT=${OUT:-runs/grid}
 
 for task in $TASKS; do
   for agent in oracle random; do

@@ -8,8 +8,12 @@ The pieces:
 - :class:`SceneGraphReplayBuffer`: SB3's DictReplayBuffer with an ``is_demo`` flag per
   transition and the graph keys stored once per distinct graph (a pool), which keeps the
   buffer small although every observation carries a (max_nodes, 6 + D) graph;
-- :class:`CirlSAC`: SAC that stores the executed (expert) action of demonstration steps;
-- :func:`run_training`: env stack, tqdm bar, per-episode CSV, plots, TensorBoard when
+- :class:`CirlSAC`: SAC that stores the executed (expert) action of demonstration steps
+  and the control module's labels of the policy's own steps, clones them after each SAC
+  update, and (:meth:`CirlSAC.distill`) fits a fresh actor head to all of them after the
+  budget's environment steps;
+- :func:`run_training`: env stack (the curriculum where ``[train] curriculum`` or
+  ``--curriculum`` turns it on), tqdm bar, per-episode CSV, plots, TensorBoard when
   installed, periodic checkpoints (model, replay buffer, curriculum, RNG, counters) and
   resume: running the same command again continues from the last checkpoint.
 

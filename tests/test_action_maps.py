@@ -59,7 +59,7 @@ def test_a_checkpoint_trained_with_the_stop_zone_acts_through_it(tmp_path):
     from sgbench.wrappers import SceneGraphObservation
 
     hyper = dict(learning_starts=50, buffer_size=2000, checkpoint_every=1000, batch_size=16, net_arch=[16, 16],
-                 action_map="stop-zone")
+                 action_map="stop-zone", distill_steps=20, distill_net_arch=[16, 16])
     path = run_training(TrainSettings(task="pole", text_encoder="hashing", budget=120, out=str(tmp_path),
                                       hyper=hyper), progress=False, log=lambda m: None)
     env = SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing"))

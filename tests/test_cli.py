@@ -43,7 +43,8 @@ def test_bench_env_reports_both_tracks(tmp_path, capsys):
 
 def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     path = tmp_path / "train.json"
-    assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--quiet", "--json", str(path)]) == 0
+    assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--quiet", "--json", str(path),
+                 "--hyper", "expert_labels=demos", "--hyper", "distill_steps=0"]) == 0
     r = json.loads(path.read_text())
     assert r["encoder"] == "scene" and r["steps"] == 300 and r["features"] > 6 + 128
     assert r["steps_per_s"] > 0 and r["bare_steps_per_s"] > 0
@@ -54,15 +55,14 @@ def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     assert "bare SB3 SAC" in capsys.readouterr().out
     # with labels on every policy step their time is counted apart from the environment's
     assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--quiet", "--json", str(path),
-                 "--hyper", "expert_labels=all"]) == 0
+                 "--hyper", "distill_steps=0"]) == 0
     r = json.loads(path.read_text())
     assert r["share"]["expert_labels"] > 0 and r["share"]["environment"] > 0
     assert sum(r["share"].values()) == pytest.approx(1.0, abs=0.02)
     assert r["distill"] is None
     # a distillation after the budget is timed against a bare MLP fit of the same steps and shape
     assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--json", str(path),
-                 "--hyper", "expert_labels=all", "--hyper", "distill_steps=40", "--hyper", "actor_net_arch=[64]",
-                 "--hyper", "distill_standardize=true"]) == 0
+                 "--hyper", "distill_steps=40", "--hyper", "distill_net_arch=[64]"]) == 0
     d = json.loads(path.read_text())["distill"]
     assert d["steps"] == 40 and d["seconds"] > 0 and d["bare_steps_per_s"] > 0
     assert d["ratio"] == pytest.approx(d["steps_per_s"] / d["bare_steps_per_s"], rel=1e-6)

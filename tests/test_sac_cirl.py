@@ -12,7 +12,8 @@ import pytest
 
 from sgbench.curriculum import Curriculum, CurriculumConfig
 
-TINY = dict(learning_starts=100, buffer_size=5000, checkpoint_every=150, batch_size=32, net_arch=[32, 32])
+TINY = dict(learning_starts=100, buffer_size=5000, checkpoint_every=150, batch_size=32, net_arch=[32, 32],
+            distill_steps=40, distill_net_arch=[32, 32])
 
 
 # ---------------------------------------------------------------------------- curriculum rule
@@ -589,7 +590,7 @@ def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
     logs = []
     settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
                              hyper=dict(TINY, expert_labels="all", distill_steps=50, distill_fresh=True,
-                                        actor_net_arch=[48]))
+                                        actor_net_arch=[48], distill_net_arch=[]))
     path = run_training(settings, progress=False, log=logs.append)
     meta = read_sidecar(path)
     assert meta["steps_done"] == 300 and meta["distill_loss"] >= 0 and meta["distill_s"] > 0

@@ -28,10 +28,13 @@ def _settings(config, seed: int, budget: int | None, out_dir):
 
 @register_agent("sac-cirl")
 class SacCirlAgent:
-    """SGN-CIRL (the paper's method): SAC on scene-graph features with the (R, phi) curriculum and imitation.
+    """SGN-CIRL (the paper's method): SAC on scene-graph features with imitation and, as a switch, the curriculum.
 
-    SAC over [velocity, pose, command, graph encoder output], trained with the paper's
-    curriculum and 30% control-module (oracle) demonstrations in the replay buffer.
+    SAC over [velocity, pose, command, graph encoder output], trained with 30%
+    control-module (oracle) demonstrations in the replay buffer, the control module's labels
+    of the policy's own steps, and an actor distilled from those labels after the budget
+    (the standard of ``baselines/sac-cirl.toml``; the paper's (R, phi) curriculum is
+    ``--curriculum``).
 
     Acting is the deterministic ``model.predict`` of a checkpoint written by
     :func:`sgbench.train.run_training` (``sgbench train``); the checkpoint's JSON sidecar
