@@ -213,6 +213,21 @@ def trained(tmp_path_factory):
     return settings, path
 
 
+def test_training_with_the_curriculum_logs_its_level_per_episode(tmp_path):
+    from sgbench.train import TrainSettings, load_baseline, run_training
+
+    settings = TrainSettings(task="pole", text_encoder="hashing", budget=150, out=str(tmp_path), curriculum=True,
+                             hyper=dict(TINY, learning_starts=50))
+    run_training(settings, progress=False, log=lambda m: None)
+    rows = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
+    levels = [(float(r["level_R"]), float(r["level_phi"])) for r in rows]
+    assert levels[0] == (load_baseline()["curriculum"]["r_start"], 0.0)
+    # starts at R = 1.0 m, phi = 0 succeed at once: the level rises, after a full window of 30 policy episodes
+    first_change = next(i for i, level in enumerate(levels) if level != levels[0])
+    assert sum(r["demo"] == "0" for r in rows[:first_change]) >= 30
+    assert levels[first_change][1] > 0.0
+
+
 def test_training_writes_checkpoint_logs_and_plots(trained):
     from sgbench.train import load_baseline, read_sidecar
 
@@ -227,7 +242,7 @@ def test_training_writes_checkpoint_logs_and_plots(trained):
     rows = list(csv.DictReader((run / "episodes.csv").open()))
     assert rows and set(rows[0]) >= {"episode", "level_R", "level_phi", "demo", "success", "time_out", "return"}
     assert [int(r["episode"]) for r in rows] == list(range(len(rows)))
-    assert float(rows[0]["level_R"]) == load_baseline()["curriculum"]["r_start"]
+    assert not settings.curriculum and math.isnan(float(rows[0]["level_R"]))  # the standard: no curriculum level
 
 
 def test_training_resumes_from_the_last_checkpoint(trained):
