@@ -750,6 +750,10 @@ def plot_training(csv_path: Path, out_dir: Path, window: int = 30,
         pad = 0.05 * (curriculum.r_max - curriculum.r_start or 1.0)
         ax.set_ylim(curriculum.r_start - pad, curriculum.r_max + pad)
         ax2.set_ylim(math.degrees(curriculum.phi_start) - 5, math.degrees(curriculum.phi_max) + 5)
+    if frame["level_R"].isna().all():
+        from sgbench.viz.training import NO_CURRICULUM
+
+        ax.text(0.5, 0.5, NO_CURRICULUM, ha="center", va="center", transform=ax.transAxes, color="0.4")
     ax.set_title("curriculum level")
     fig.tight_layout()
     fig.savefig(out_dir / "curriculum.png", dpi=100)

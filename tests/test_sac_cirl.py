@@ -229,7 +229,7 @@ def test_training_with_the_curriculum_logs_its_level_per_episode(tmp_path):
 
 
 def test_training_writes_checkpoint_logs_and_plots(trained):
-    from sgbench.train import load_baseline, read_sidecar
+    from sgbench.train import read_sidecar
 
     settings, path = trained
     run = settings.run_dir()
@@ -251,10 +251,10 @@ def test_training_resumes_from_the_last_checkpoint(trained):
     settings, path = trained
     before = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
     logs = []
-    more = TrainSettings(**{**settings.__dict__, "budget": 450})
+    more = TrainSettings(**{**settings.__dict__, "budget": 900})  # > 512 more steps: at least one more episode ends
     path2 = run_training(more, progress=False, log=logs.append)
     assert any("resuming" in m and "step 300" in m for m in logs)
-    assert 450 <= read_sidecar(path2)["steps_done"] < 450 + 4  # SB3 collects whole train_freq rounds
+    assert 900 <= read_sidecar(path2)["steps_done"] < 900 + 4  # SB3 collects whole train_freq rounds
     after = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
     assert [int(r["episode"]) for r in after] == list(range(len(after))) and len(after) > len(before)
     # the same command once more: nothing to do
@@ -721,7 +721,8 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
                                        ({"actor_net_arch": [64, 0]}, "actor_net_arch"),
                                        ({"actor_net_arch": 256}, "actor_net_arch"),
                                        ({"distill_net_arch": [0]}, "distill_net_arch"),
-                                       ({"distill_steps": 10, "distill_net_arch": [64]}, "distill_fresh")])
+                                       ({"distill_steps": 10, "distill_net_arch": [64], "distill_fresh": False},
+                                        "distill_fresh")])
 def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
     from sgbench.train import TrainSettings, run_training
 

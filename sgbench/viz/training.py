@@ -9,6 +9,9 @@ import numpy as np
 import pandas as pd
 
 
+NO_CURRICULUM = "no curriculum: every episode starts from the task's own start distribution"
+
+
 def plot_training_runs(runs: dict[int, Path], title: str, path: Path, window: int = 30) -> Path:
     """Draw the ``episodes.csv`` of each seed's training run folder (``{seed: folder}``) into ``path``.
 
@@ -22,16 +25,20 @@ def plot_training_runs(runs: dict[int, Path], title: str, path: Path, window: in
 
     fig, (ax_r, ax_s) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     ax_phi = ax_r.twinx()
+    levels = False
     for k, (seed, folder) in enumerate(sorted(runs.items())):
         frame = pd.read_csv(Path(folder) / "episodes.csv")
         color = plt.get_cmap("tab10")(k % 10)
         if frame["level_R"].notna().any():
+            levels = True
             ax_r.step(frame["episode"], frame["level_R"], where="post", color=color, label=f"seed {seed}: R")
             ax_phi.step(frame["episode"], np.degrees(frame["level_phi"]), where="post", color=color, alpha=0.45,
                         linestyle=":")
         agent = frame[frame["demo"] == 0]
         ax_s.plot(agent["episode"], agent["success"].rolling(window, min_periods=1).mean(), color=color,
                   label=f"seed {seed}")
+    if not levels:
+        ax_r.text(0.5, 0.5, NO_CURRICULUM, ha="center", va="center", transform=ax_r.transAxes, color="0.4")
     ax_r.set_ylabel("R (m), solid")
     ax_phi.set_ylabel("phi (deg), dotted")
     ax_phi.set_ylim(-5, 185)
