@@ -482,8 +482,8 @@ class CirlSAC(SAC):
 
     def _replace_actor(self, net_arch: list[int]) -> None:
         """A new actor with hidden widths ``net_arch`` (and its own optimizer) on the trained
-        actor's features extractor, in place of the trained actor; the critics keep theirs. Set in ``policy_kwargs`` so that saved models
-        load with it."""
+        actor's features extractor, in place of the trained actor; the critics keep theirs.
+        Set in ``policy_kwargs`` so that saved models load with it."""
         policy = self.policy
         critic_arch = list(policy.critic_kwargs["net_arch"])
         policy.actor_kwargs["net_arch"] = list(net_arch)

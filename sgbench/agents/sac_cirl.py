@@ -21,7 +21,8 @@ def _settings(config, seed: int, budget: int | None, out_dir):
     return TrainSettings(task=config.task, builder=config.builder, builder_options=dict(config.builder_options),
                          encoder=config.encoder, encoder_options=dict(config.encoder_options),
                          text_encoder=config.text_encoder, track=config.track, seed=int(seed), budget=budget,
-                         out=str(out_dir), curriculum=None if options.get("curriculum") is None else bool(options["curriculum"]),
+                         out=str(out_dir),
+                         curriculum=None if options.get("curriculum") is None else bool(options["curriculum"]),
                          imitation=bool(options.get("imitation", True)),
                          imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)))
 
@@ -97,8 +98,9 @@ class SacCirlAgent:
         The settings are those in which the checkpoint's training differs from the standard
         ones of ``baselines/sac-cirl.toml``: ``[hyper]`` values, and ``curriculum``,
         ``imitation`` or ``shaping`` where they differ from the standard switches (``[train]``;
-        imitation and shaping on). A checkpoint of the standard settings gives ``{}``, so its records are the standard configuration's; any other is a
-        configuration of its own on the leaderboard, e.g. ``sac-cirl (curriculum=false, ...)``.
+        imitation and shaping on). A checkpoint of the standard settings gives ``{}``, so its
+        records are the standard configuration's; any other is a configuration of its own on
+        the leaderboard, e.g. ``sac-cirl (curriculum=true, expert_labels="demos", ...)``.
         """
         from sgbench.train import HYPER_ADDED, load_baseline, read_sidecar, standard_switches
 

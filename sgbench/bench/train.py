@@ -9,8 +9,8 @@ the control module's labels of the policy's own steps (``expert_labels = "all"``
 taken out of the environment's share), and the rest of SB3's loop (acting, storing
 transitions, callbacks). With ``distill_steps`` > 0 the distillation after the budget is
 timed too, against a plain torch MLP of the actor's head (the distilled widths, on as many
-inputs as the distillation fits) fitted on random features with the same steps and batch. ``hyper`` overrides ``[hyper]`` values as ``sgbench train
---hyper`` does. Steps/s counts the
+inputs as the distillation fits) fitted on random features with the same steps and batch.
+``hyper`` overrides ``[hyper]`` values as ``sgbench train --hyper`` does. Steps/s counts the
 time inside SB3's ``learn`` (not the start-up). In the same run, the bare baseline is stable-baselines3's own SAC with the same
 network, batch, update ratio and feature size on an environment that costs nothing
 (a flat ``Box`` observation): the ratio says what the scene-graph observation, the pooled
