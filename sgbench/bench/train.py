@@ -87,6 +87,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         wall = time.perf_counter() - t0
         model = train.CirlSAC.load(path, device="cpu")
         features["dim"] = int(model.policy.actor.features_extractor.features_dim)
+        features["widths"] = list(model.actor.net_arch)  # the final actor's: the distilled head where there is one
         meta = train.read_sidecar(path)
         learn_s = steps / float(meta["steps_per_s"])  # the time inside SB3's learn()
         distill_s, distill_inputs = meta.get("distill_s"), meta.get("distill_inputs")
@@ -109,7 +110,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     distill = None
     if distill_s:  # the distillation after the budget, against a bare torch MLP fit of the same shape
         n, batch = int(hyper["distill_steps"]), int(hyper["distill_batch_size"])
-        widths = list(hyper.get("distill_net_arch") or []) or list(hyper["actor_net_arch"]) or list(hyper["net_arch"])
+        widths = features["widths"]
         inputs = int(distill_inputs or features["dim"])  # distill_standardize fits only the features that vary
         layers, d = [], inputs
         for w in widths:
