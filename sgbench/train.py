@@ -89,7 +89,7 @@ def _one_of(what: str, value, valid: tuple):
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
                "bc_steps": 1, "bc_batch_size": 0, "distill_steps": 0, "distill_batch_size": 256,
                "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": [],
-               "distill_net_arch": [], "distill_standardize": False}
+               "distill_net_arch": [], "distill_standardize": False, "distill_whiten": False}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
@@ -388,7 +388,8 @@ class CirlSAC(SAC):
         self.logger.record("train/bc_kept", float(keep.mean()))
 
     def distill(self, steps: int, batch_size: int = 256, learning_rate: float = 1e-3, fresh: bool = False,
-                progress: bool = False, net_arch: list[int] | None = None, standardize: bool = False) -> float:
+                progress: bool = False, net_arch: list[int] | None = None, standardize: bool = False,
+                whiten: bool = False) -> float:
         """Fit the actor's head to the expert's actions of the replay buffer, after the environment steps.
 
         ``steps`` Adam steps (``learning_rate``, batches of ``batch_size`` drawn uniformly with
@@ -413,6 +414,15 @@ class CirlSAC(SAC):
         The actor then takes the raw features as before. Better conditioned, and each step
         multiplies only the features that vary.
 
+        ``whiten`` (needs ``standardize``): project the standardized features onto their
+        principal directions, keeping those above the numerical rank's tolerance (singular
+        values above the largest times max(rows, features) times float32's epsilon, as
+        ``numpy.linalg.matrix_rank``), each scaled to unit variance; fold that projection back
+        into the first layer too. The graph features of a task span few directions (9 of 771
+        on ``two-wall``: 6 of the state, the rest the scene configuration), so each step
+        multiplies a handful of inputs instead of hundreds, and correlated features no longer
+        slow Adam down. Directions the data set never varies along get zero weight.
+
         :returns: the mean squared error of the last 10% of the steps (per transition,
             summed over the two action dimensions, in the actor's [-1, 1] action terms).
         """
@@ -421,6 +431,8 @@ class CirlSAC(SAC):
 
         if steps <= 0 or batch_size <= 0 or learning_rate <= 0:
             raise ValueError(f"need steps, batch_size and learning_rate > 0, got {steps}, {batch_size}, {learning_rate}")
+        if whiten and not standardize:
+            raise ValueError("whiten projects the standardized features: needs standardize=True")
         buffer = self.replay_buffer
         flags = buffer.has_label if self.expert_labels == "all" else buffer.is_demo
         rows, envs = np.nonzero(flags[: buffer.size()])
@@ -452,10 +464,19 @@ class CirlSAC(SAC):
             varies = std > 1e-5 * (1.0 + mean.abs())
             scale = std[varies]
             features = (features[:, varies] - mean[varies]) / scale
-            inner = th.nn.Linear(int(varies.sum()), first.out_features)  # fresh: its own initialization
+            project = unproject = th.eye(features.shape[1])  # the standardized features -> the fitted inputs, and back
+            if whiten:
+                gram = features.double().T @ features.double()
+                power, axes = th.linalg.eigh(gram)  # ascending; power = squared singular values of `features`
+                singular = power.clamp(min=0.0).sqrt()
+                keep = singular > singular[-1] * max(features.shape) * th.finfo(th.float32).eps
+                spread = (singular[keep] / max(features.shape[0] - 1, 1) ** 0.5).float()  # each direction's std
+                project, unproject = axes[:, keep].float() / spread, axes[:, keep].float() * spread
+                features = features @ project
+            inner = th.nn.Linear(int(features.shape[1]), first.out_features)  # fresh: its own initialization
             if not fresh:
                 with th.no_grad():  # on this data set the same function of the features as `first`
-                    inner.weight.copy_(first.weight[:, varies] * scale)
+                    inner.weight.copy_((first.weight[:, varies] * scale) @ unproject)
                     inner.bias.copy_(first.bias + first.weight @ mean)
             hidden = th.nn.Sequential(inner, *actor.latent_pi[1:])
         self.distill_inputs = int(features.shape[1])  # what the first layer is fitted on (bench train's bare fit)
@@ -474,7 +495,7 @@ class CirlSAC(SAC):
                 tail.append(float(loss.detach()))
         if first is not None:  # fold the standardization into the first layer: it takes the raw features again
             with th.no_grad():
-                weight = inner.weight / scale
+                weight = (inner.weight @ project.T) / scale
                 first.weight.zero_()
                 first.weight[:, varies] = weight
                 first.bias.copy_(inner.bias - weight @ mean[varies])
@@ -596,18 +617,26 @@ RUN_KEYS = ("seed", "curriculum", "imitation", "shaping", "hyper")
 """What a finished or interrupted run in the same directory must share with a new request."""
 
 
-def _run_difference(found: dict, wanted: dict) -> str | None:
+def _run_difference(found: dict, wanted: dict, before_distill: bool = False) -> str | None:
     """The first of :data:`RUN_KEYS` on which a checkpoint's sidecar ``found`` and ``wanted``
-    differ (hyper-parameters it predates count with their :data:`HYPER_ADDED` value), or None."""
+    differ (hyper-parameters it predates count with their :data:`HYPER_ADDED` value), or None.
+
+    ``before_distill``: ``found`` is a resume checkpoint, taken before the distillation, so
+    the ``distill_*`` hyper-parameters do not tell it apart: a run whose distillation
+    settings changed resumes from it and distils again, without a new environment step.
+    """
     for key in RUN_KEYS:
         have = dict(HYPER_ADDED, **found.get(key, {})) if key == "hyper" else found.get(key)
-        if have != wanted[key]:
+        want = wanted[key]
+        if key == "hyper" and before_distill:
+            have, want = ({k: v for k, v in h.items() if not k.startswith("distill_")} for h in (have, want))
+        if have != want:
             return key
     return None
 
 
-def _check_same_run(found: dict, wanted: dict, where: str) -> None:
-    key = _run_difference(found, wanted)
+def _check_same_run(found: dict, wanted: dict, where: str, before_distill: bool = False) -> None:
+    key = _run_difference(found, wanted, before_distill)
     if key is not None:
         raise ValueError(f"{where} has {key}={found.get(key)!r}, this run {wanted[key]!r}: "
                          f"use another --out or delete it")
@@ -822,6 +851,8 @@ def _hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
     if hyper["distill_net_arch"] and int(hyper["distill_steps"]) > 0 and not hyper["distill_fresh"]:
         raise ValueError(f"distill_net_arch={hyper['distill_net_arch']} needs distill_fresh=true: "
                          f"an actor of new widths starts from new weights")
+    if hyper["distill_whiten"] and not hyper["distill_standardize"]:
+        raise ValueError("distill_whiten=true needs distill_standardize=true: it projects the standardized features")
     if settings.imitation_share is not None:
         hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
@@ -863,6 +894,11 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     if final.exists():
         done = read_sidecar(final)
         check_identity(done, identity, f"checkpoint {final}")
+        if _run_difference(done, meta) is not None and _run_difference(done, meta, before_distill=True) is None \
+                and (resume_dir / "state.pkl").exists():
+            raise ValueError(f"checkpoint {final} was distilled with other distill_* settings than this run's: "
+                             f"delete {final.name} (and {sidecar_path(final).name}) to distil again from {resume_dir}, "
+                             f"without new environment steps, or use another --out")
         _check_same_run(done, meta, f"checkpoint {final}")
         if done.get("steps_done", 0) >= budget:
             log(f"{final} already trained for {done['steps_done']} steps: nothing to do")
@@ -875,7 +911,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         with state_path.open("rb") as f:
             state = pickle.load(f)
         check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
-        _check_same_run(state["meta"], meta, f"resume checkpoint {resume_dir}")
+        _check_same_run(state["meta"], meta, f"resume checkpoint {resume_dir}", before_distill=True)
         if curriculum is not None:
             curriculum.load_state_dict(state["curriculum"])
     episode_index = state["episodes"] if state else 0
@@ -920,11 +956,11 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         writer.writerow(CSV_COLUMNS)
     every = int(hyper["checkpoint_every"])
 
-    def save_resume(model, episodes: int) -> None:
+    def save_resume(model, episodes: int, **done) -> None:
         resume_dir.mkdir(parents=True, exist_ok=True)
         model.save(resume_dir / "model.zip")
         model.save_replay_buffer(resume_dir / "replay.pkl")
-        payload = dict(meta=dict(meta, steps_done=int(model.num_timesteps)), episodes=episodes, rng=_rng_state(),
+        payload = dict(meta=dict(meta, steps_done=int(model.num_timesteps), **done), episodes=episodes, rng=_rng_state(),
                        curriculum=curriculum.state_dict() if curriculum else None)
         tmp = state_path.with_suffix(".tmp")
         with tmp.open("wb") as f:
@@ -975,18 +1011,25 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
 
     callback = Progress()
     try:
-        model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
-                    progress_bar=False)
-        save_resume(model, callback.episodes)  # before distilling: an interrupted distillation starts again from here
+        if steps_done < budget:
+            model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
+                        progress_bar=False)
+            speed = round(callback.steps_per_s, 1)
+            # before distilling: an interrupted (or re-configured) distillation starts again from here
+            save_resume(model, callback.episodes, steps_per_s=speed)
+        else:  # trained already; only the distillation is left (or its settings changed)
+            callback.bar.close()
+            speed = state["meta"].get("steps_per_s")
+            log(f"{steps_done} environment steps done already: distilling only")
         meta_final = dict(meta, steps_done=int(model.num_timesteps), episodes=callback.episodes,
-                          curriculum_state=curriculum.state_dict() if curriculum else None,
-                          steps_per_s=round(callback.steps_per_s, 1))
+                          curriculum_state=curriculum.state_dict() if curriculum else None, steps_per_s=speed)
         if int(hyper["distill_steps"]) > 0:
             t0 = time.perf_counter()
             meta_final["distill_loss"] = round(model.distill(
                 int(hyper["distill_steps"]), int(hyper["distill_batch_size"]), float(hyper["distill_learning_rate"]),
                 fresh=bool(hyper["distill_fresh"]), progress=progress,
-                net_arch=list(hyper["distill_net_arch"]) or None, standardize=bool(hyper["distill_standardize"])), 4)
+                net_arch=list(hyper["distill_net_arch"]) or None, standardize=bool(hyper["distill_standardize"]),
+                whiten=bool(hyper["distill_whiten"])), 4)
             meta_final["distill_s"] = round(time.perf_counter() - t0, 1)
             meta_final["distill_inputs"] = model.distill_inputs
             log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
@@ -996,6 +1039,6 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         csv_file.close()
         env.close()
     plot_training(csv_path, run_dir, curriculum=cur_config)
-    log(f"trained {model.num_timesteps} steps ({callback.episodes} episodes, {callback.steps_per_s:.0f} steps/s "
+    log(f"trained {model.num_timesteps} steps ({callback.episodes} episodes, {speed or 0:.0f} steps/s "
         f"this session): {final}")
     return str(final)

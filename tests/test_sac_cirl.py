@@ -474,14 +474,14 @@ def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_read
     env.close()
 
 
-def _labelled_model(encoder: str, steps: int = 300):
-    """A tiny CirlSAC on pole whose replay buffer holds ``steps`` expert-labelled transitions."""
+def _labelled_model(encoder: str, steps: int = 300, task: str = "pole"):
+    """A tiny CirlSAC on ``task`` whose replay buffer holds ``steps`` expert-labelled transitions."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sgbench.encoders.extractor import SceneGraphExtractor
     from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5, encoder=encoder,
+    settings = TrainSettings(task=task, text_encoder="hashing", imitation_share=0.5, encoder=encoder,
                              hyper={"expert_labels": "all"})
     hyper, cur = _hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
@@ -524,7 +524,8 @@ def test_distillation_fits_the_actor_to_the_expert_labels_and_leaves_the_critic(
     env.close()
 
 
-def test_standardized_distillation_fits_and_folds_back_into_an_actor_of_the_raw_features():
+@pytest.mark.parametrize("whiten", [False, True])
+def test_standardized_distillation_fits_and_folds_back_into_an_actor_of_the_raw_features(whiten):
     import torch as th
 
     model, env = _labelled_model("scene")
@@ -532,16 +533,39 @@ def test_standardized_distillation_fits_and_folds_back_into_an_actor_of_the_raw_
     obs = buf._get_samples(np.arange(64), env_indices=np.zeros(64, dtype=int)).observations
     with th.no_grad():
         start = model.actor(obs, deterministic=True).clone()
-    # no learning: standardizing, leaving out the constant features and folding back is the same function
-    model.distill(3, batch_size=16, learning_rate=1e-12, standardize=True)
+    # no learning: standardizing (and whitening), leaving out the constant features and folding back is the same
+    # function on the data set
+    model.distill(3, batch_size=16, learning_rate=1e-12, standardize=True, whiten=whiten)
     with th.no_grad():
-        assert th.allclose(model.actor(obs, deterministic=True), start, atol=1e-5)
+        assert th.allclose(model.actor(obs, deterministic=True), start, atol=1e-4)
     first = model.actor.latent_pi[0].weight
     assert (first == 0).all(dim=0).any()  # the pole's constant graph and command features get no weight
+    varying = int((first != 0).any(dim=0).sum())
+    assert model.distill_inputs <= varying if whiten else model.distill_inputs == varying
     before = _label_error(model)
-    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, standardize=True)
+    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, standardize=True, whiten=whiten)
     after = _label_error(model)  # through the actor on raw observations: the folded layer is the fitted one
     assert after < 0.5 * before and loss == pytest.approx(after, rel=0.5, abs=0.05), (before, after, loss)
+    env.close()
+
+
+def test_whitening_fits_only_the_directions_the_features_span():
+    import torch as th
+
+    # random-chairs: the graph features change with the chair configuration, hundreds of them along a few directions
+    model, env = _labelled_model("scene", steps=400, task="random-chairs")
+    buf = model.replay_buffer
+    rows, envs = np.nonzero(buf.has_label[: buf.size()])
+    with th.no_grad():
+        feats = model.actor.extract_features(buf._get_samples(rows, env_indices=envs).observations,
+                                             model.actor.features_extractor)
+    varies = feats.std(dim=0) > 1e-5 * (1.0 + feats.mean(dim=0).abs())
+    z = (feats[:, varies] - feats[:, varies].mean(dim=0)) / feats[:, varies].std(dim=0)
+    rank = int(th.linalg.matrix_rank(z.double(), rtol=max(z.shape) * th.finfo(th.float32).eps))
+    model.distill(5, batch_size=16, standardize=True, whiten=True)
+    assert model.distill_inputs == rank and rank < int(varies.sum()), (rank, int(varies.sum()))
+    with pytest.raises(ValueError, match="needs standardize"):
+        model.distill(5, whiten=True)
     env.close()
 
 
@@ -600,6 +624,8 @@ def test_training_distills_into_a_student_of_its_own_widths(tmp_path):
 
 
 def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
+    import torch as th
+
     from sgbench.train import TrainSettings, read_sidecar, run_training
 
     logs = []
@@ -619,13 +645,33 @@ def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
     resumed = CirlSAC.load(settings.run_dir() / "resume" / "model.zip", device="cpu")
     assert not all(np.allclose(a.detach(), b.detach())
                    for a, b in zip(model.actor.parameters(), resumed.actor.parameters()))
-    # killed while distilling (no final model yet): the rerun distills again from there, with no new step
+    # killed while distilling (no final model yet): the rerun distills again from there, with no new step,
+    # into the same actor as the uninterrupted run (the random state is the resume checkpoint's)
     Path(path).unlink()
     logs.clear()
     path = run_training(settings, progress=False, log=logs.append)
     meta = read_sidecar(path)
     assert meta["steps_done"] == 300 and "distill_loss" in meta
+    again = CirlSAC.load(path, device="cpu")
+    assert all(th.equal(a, b) for a, b in zip(model.actor.parameters(), again.actor.parameters()))
     assert any(m.startswith("resuming") for m in logs) and any(m.startswith("distilled the actor") for m in logs)
+    speed = meta["steps_per_s"]
+    assert speed > 0  # the training's speed, from the resume checkpoint
+    # other distillation settings: the finished run is refused, with the way to distil again
+    other = TrainSettings(**{**settings.__dict__, "hyper": dict(settings.hyper, distill_steps=30)})
+    with pytest.raises(ValueError, match="other distill_\\* settings.*delete model.zip"):
+        run_training(other, progress=False, log=logs.append)
+    Path(path).unlink()
+    logs.clear()
+    path = run_training(other, progress=False, log=logs.append)  # the resume checkpoint is the one before distilling
+    meta = read_sidecar(path)
+    assert any("distilling only" in m for m in logs) and any(m.startswith("distilled the actor: 30 steps") for m in logs)
+    assert meta["steps_done"] == 300 and meta["hyper"]["distill_steps"] == 30 and meta["steps_per_s"] == speed
+    # other settings of the training itself still need another --out
+    Path(path).unlink()
+    with pytest.raises(ValueError, match="resume checkpoint .* has hyper="):
+        run_training(TrainSettings(**{**settings.__dict__, "hyper": dict(settings.hyper, bc_weight=0.5)}),
+                     progress=False, log=logs.append)
 
 
 def test_replay_buffers_pickled_before_expert_labels_treat_demonstrations_as_labelled():

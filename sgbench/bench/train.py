@@ -111,7 +111,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     if distill_s:  # the distillation after the budget, against a bare torch MLP fit of the same shape
         n, batch = int(hyper["distill_steps"]), int(hyper["distill_batch_size"])
         widths = features["widths"]
-        inputs = int(distill_inputs or features["dim"])  # distill_standardize fits only the features that vary
+        inputs = int(distill_inputs or features["dim"])  # standardized / whitened: only the features (directions) that vary
         layers, d = [], inputs
         for w in widths:
             layers += [torch.nn.Linear(d, w), torch.nn.ReLU()]
