@@ -768,7 +768,8 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
                                        ({"actor_net_arch": 256}, "actor_net_arch"),
                                        ({"distill_net_arch": [0]}, "distill_net_arch"),
                                        ({"distill_steps": 10, "distill_net_arch": [64], "distill_fresh": False},
-                                        "distill_fresh")])
+                                        "distill_fresh"),
+                                       ({"distill_whiten": True, "distill_standardize": False}, "distill_whiten")])
 def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
     from sgbench.train import TrainSettings, run_training
 
