@@ -1039,6 +1039,6 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
         csv_file.close()
         env.close()
     plot_training(csv_path, run_dir, curriculum=cur_config)
-    log(f"trained {model.num_timesteps} steps ({callback.episodes} episodes, {speed or 0:.0f} steps/s "
-        f"this session): {final}")
+    pace = f"{callback.steps_per_s:.0f} steps/s this session" if steps_done < budget else "no new step this session"
+    log(f"trained {model.num_timesteps} steps ({callback.episodes} episodes, {pace}): {final}")
     return str(final)
