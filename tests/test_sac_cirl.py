@@ -537,7 +537,7 @@ def test_standardized_distillation_fits_and_folds_back_into_an_actor_of_the_raw_
     # function on the data set
     model.distill(3, batch_size=16, learning_rate=1e-12, standardize=True, whiten=whiten)
     with th.no_grad():
-        assert th.allclose(model.actor(obs, deterministic=True), start, atol=1e-4)
+        assert th.allclose(model.actor(obs, deterministic=True), start, atol=1e-4 if whiten else 1e-5)
     first = model.actor.latent_pi[0].weight
     assert (first == 0).all(dim=0).any()  # the pole's constant graph and command features get no weight
     varying = int((first != 0).any(dim=0).sum())
