@@ -409,8 +409,9 @@ class CirlSAC(SAC):
 
         ``standardize``: fit the head's first layer on the features standardized over the data
         set (zero mean, unit variance), leaving out the features that do not vary across it
-        (on ``pole`` 772 of 780: the graph and the command are the same in every episode), then
-        fold the scaling back into that layer, which gets zero weight on the left-out features.
+        (on ``pole`` 772 of 780: the command and all but 2 graph features are the same in
+        every episode), then fold the scaling back into that layer, which gets zero weight on
+        the left-out features.
         The actor then takes the raw features as before. Better conditioned, and each step
         multiplies only the features that vary.
 
