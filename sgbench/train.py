@@ -1031,7 +1031,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
                 fresh=bool(hyper["distill_fresh"]), progress=progress,
                 net_arch=list(hyper["distill_net_arch"]) or None, standardize=bool(hyper["distill_standardize"]),
                 whiten=bool(hyper["distill_whiten"])), 4)
-            meta_final["distill_s"] = round(time.perf_counter() - t0, 1)
+            meta_final["distill_s"] = round(time.perf_counter() - t0, 3)  # ms: a short fit can take < 0.05 s
             meta_final["distill_inputs"] = model.distill_inputs
             log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
                 f"squared error {meta_final['distill_loss']:.3f}")

@@ -108,7 +108,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     bare_s = time.perf_counter() - t0
 
     distill = None
-    if distill_s:  # the distillation after the budget, against a bare torch MLP fit of the same shape
+    if distill_s is not None:  # the distillation after the budget, against a bare torch MLP fit of the same shape
         n, batch = int(hyper["distill_steps"]), int(hyper["distill_batch_size"])
         widths = features["widths"]
         inputs = int(distill_inputs or features["dim"])  # standardized / whitened: only the features (directions) that vary
