@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from sgbench.protocol import Episode, load_episode_set, spl
-from sgbench.records import EpisodeRecord, RecordStore, RunInfo
+from sgbench.records import EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256
 from sgbench.text import DEFAULT_TEXT_ENCODER
 
 BACKENDS = ("local", "ray")
@@ -113,7 +113,9 @@ def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_has
     """The run a record belongs to. A trained agent's checkpoint decides its seed, budget and
     settings (``checkpoint_run``: the training seed, the steps it trained, the settings that
     differ from the standard ones, kept with ``agent_options``), so that two checkpoints of
-    other seeds or settings never share a run, whatever ``--seeds`` said."""
+    other seeds or settings never share a run, whatever ``--seeds`` said. The checkpoint file's
+    hash goes with it: another file of the same settings and seed (retrained, re-distilled, a
+    changed standard) is refused in the same ``--out`` (:meth:`RecordStore.ensure_run`)."""
     cls = _agent_class(config.agent)
     uses_graph = getattr(cls, "uses_graph", False)
     std = standard_budget(config.task, config.agent)
@@ -127,8 +129,8 @@ def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_has
         builder=config.builder if uses_graph else "-", builder_options=config.builder_options if uses_graph else {},
         encoder=config.encoder if uses_graph else "-", encoder_options=config.encoder_options if uses_graph else {},
         text_encoder=config.text_encoder, agent=config.agent, agent_options=agent_options, seed=seed,
-        budget=budget, standard_budget=std,
-        checkpoint=checkpoint, code_version=code_version())
+        budget=budget, standard_budget=std, checkpoint=checkpoint, code_version=code_version(),
+        checkpoint_sha256=None if checkpoint is None else checkpoint_sha256(checkpoint))
 
 
 # ---------------------------------------------------------------------------- episodes

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from sgbench.protocol import wilson_interval
+from sgbench.protocol import ProtocolError, wilson_interval
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
 
@@ -42,6 +42,15 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
     if not frames:
         return pd.DataFrame()
     frame = pd.concat(frames, ignore_index=True)
+    if "checkpoint_sha256" in frame:  # one run id in two databases must be one agent (the same checkpoint file)
+        hashed = frame.dropna(subset=["checkpoint_sha256"]).drop_duplicates(["run_id", "checkpoint_sha256", "source"])
+        clash = hashed[hashed.groupby("run_id")["checkpoint_sha256"].transform("nunique") > 1]
+        if not clash.empty:
+            run_id = clash["run_id"].iloc[0]
+            where = ", ".join(f"{r.source} ({r.checkpoint_sha256[:12]})" for r in clash[clash["run_id"] == run_id]
+                              .itertuples())
+            raise ProtocolError(f"run {run_id} comes from different checkpoint files in {where}: two agents "
+                                f"under one name; leave one of these databases out")
     # the same run found in two databases must not count twice
     return frame.drop_duplicates(subset=["run_id", "episode_id"])
 

@@ -40,7 +40,8 @@ CREATE TABLE IF NOT EXISTS runs (
     standard_budget INTEGER NOT NULL,
     checkpoint TEXT,
     code_version TEXT NOT NULL,
-    created_at REAL NOT NULL
+    created_at REAL NOT NULL,
+    checkpoint_sha256 TEXT
 );
 CREATE TABLE IF NOT EXISTS episodes (
     run_id TEXT NOT NULL REFERENCES runs(run_id),
@@ -65,6 +66,22 @@ CREATE TABLE IF NOT EXISTS episodes (
 """
 
 
+def checkpoint_sha256(path: str | Path) -> str:
+    """SHA-256 of a checkpoint's content: the file's bytes, or a folder's files (names and bytes) in order."""
+    import hashlib
+
+    path = Path(path)
+    digest = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for f in files:
+        if path.is_dir():
+            digest.update(f.relative_to(path).as_posix().encode() + b"\0")
+        with open(f, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(chunk)
+    return digest.hexdigest()
+
+
 @dataclass(frozen=True)
 class RunInfo:
     """Everything that defines a run (and so its id)."""
@@ -86,12 +103,14 @@ class RunInfo:
     checkpoint: str | None
     code_version: str
     protocol_version: str = PROTOCOL_VERSION
+    checkpoint_sha256: str | None = None
+    """The checkpoint file's content hash: records of two different files never share a run."""
 
     @property
     def config(self) -> dict:
         """The configuration without the seed: what 'the same method' means across seeds."""
         d = asdict(self)
-        for k in ("seed", "checkpoint", "code_version"):
+        for k in ("seed", "checkpoint", "code_version", "checkpoint_sha256"):
             d.pop(k)
         return d
 
@@ -141,6 +160,9 @@ class RecordStore:
         with self.conn:
             self.conn.executescript(SCHEMA)
             self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
+            columns = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
+            if "checkpoint_sha256" not in columns:  # a database from before the checkpoint guard: its runs adopt
+                self.conn.execute("ALTER TABLE runs ADD COLUMN checkpoint_sha256 TEXT")  # their next checkpoint
 
     def _check_version(self) -> None:
         try:
@@ -161,6 +183,13 @@ class RecordStore:
         self.close()
 
     def ensure_run(self, run: RunInfo) -> None:
+        """Add ``run`` if it is new. An existing run continues only with the same checkpoint file.
+
+        The run id is the configuration and seed, so a retrained or re-distilled checkpoint of
+        the same settings (or of a changed ``baselines/`` standard) has the same id; its
+        episodes must not join the old file's. Raises :class:`ProtocolError` then, before
+        writing anything. A run recorded before the guard (no hash) adopts this checkpoint's.
+        """
         values = asdict(run)
         values.update(run_id=run.run_id, config_hash=run.config_hash, created_at=time.time())
         for k in ("builder_options", "encoder_options", "agent_options"):
@@ -168,7 +197,22 @@ class RecordStore:
         cols = ", ".join(values)
         marks = ", ".join(f":{k}" for k in values)
         with self.conn:
-            self.conn.execute(f"INSERT OR IGNORE INTO runs ({cols}) VALUES ({marks})", values)
+            row = self.conn.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE run_id=?",
+                                    (run.run_id,)).fetchone()
+            if row is None:
+                self.conn.execute(f"INSERT INTO runs ({cols}) VALUES ({marks})", values)
+                return
+            old_path, old_hash = row
+            if old_hash is not None and old_hash != run.checkpoint_sha256:
+                n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
+                raise ProtocolError(
+                    f"{self.path}: run {run.run_id} has {n} episode records of checkpoint {old_path} "
+                    f"(sha256 {old_hash[:12]}), but this checkpoint {run.checkpoint} is another file "
+                    f"(sha256 {(run.checkpoint_sha256 or 'none')[:12]}): its episodes would mix two agents. "
+                    f"Use another --out folder; nothing was written.")
+            if old_hash is None and run.checkpoint_sha256 is not None:
+                self.conn.execute("UPDATE runs SET checkpoint_sha256=? WHERE run_id=?",
+                                  (run.checkpoint_sha256, run.run_id))
 
     def done_episode_ids(self, run_id: str) -> set[str]:
         return {r[0] for r in self.conn.execute("SELECT episode_id FROM episodes WHERE run_id=?", (run_id,))}

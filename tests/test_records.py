@@ -6,14 +6,16 @@ import pandas as pd
 import pytest
 
 from sgbench.leaderboard import leaderboard_tables, load_records, write_leaderboard
-from sgbench.protocol import ProtocolError
-from sgbench.records import EpisodeRecord, RecordStore, RunInfo
+from sgbench.protocol import PROTOCOL_VERSION, ProtocolError
+from sgbench.records import SCHEMA, EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256
 
 
-def run(agent="oracle", seed=0, track="state", budget=0, standard=0, encoder="-"):
+def run(agent="oracle", seed=0, track="state", budget=0, standard=0, encoder="-", checkpoint=None):
     return RunInfo(task="pole", task_spec_hash="h", episode_set_hash="e", track=track, builder="-", builder_options={},
                    encoder=encoder, encoder_options={}, text_encoder="hashing", agent=agent, agent_options={},
-                   seed=seed, budget=budget, standard_budget=standard, checkpoint=None, code_version="test")
+                   seed=seed, budget=budget, standard_budget=standard, checkpoint=None if checkpoint is None else
+                   str(checkpoint), code_version="test",
+                   checkpoint_sha256=None if checkpoint is None else checkpoint_sha256(checkpoint))
 
 
 def rec(i, success, distance=2.0):
@@ -39,6 +41,71 @@ def test_run_id_depends_on_what_defines_a_run():
     assert run().run_id == run().run_id
     assert run(seed=1).run_id != run().run_id and run(seed=1).config_hash == run().config_hash
     assert run(encoder="scene").config_hash != run().config_hash
+
+
+def test_records_of_another_checkpoint_file_never_join_a_run(tmp_path):
+    old, new, copy = (tmp_path / f"{name}.zip" for name in ("old", "new", "copy"))
+    old.write_bytes(b"weights of the first training")
+    new.write_bytes(b"weights of a retraining with the same settings")
+    copy.write_bytes(old.read_bytes())
+    first, retrained = run(agent="sac-cirl", checkpoint=old), run(agent="sac-cirl", checkpoint=new)
+    assert retrained.run_id == first.run_id  # same settings and seed: the id alone cannot tell them apart
+    db = tmp_path / "records.sqlite"
+    with RecordStore(db) as store:
+        store.ensure_run(first)
+        store.add(first.run_id, rec(0, True))
+        with pytest.raises(ProtocolError, match=r"1 episode records of checkpoint .*old.zip.*new.zip.*nothing was written"):
+            store.ensure_run(retrained)
+        store.ensure_run(run(agent="sac-cirl", checkpoint=copy))  # the same bytes elsewhere: the same agent goes on
+        assert store.done_episode_ids(first.run_id) == {"pole-0000"}
+        assert store.conn.execute("SELECT checkpoint FROM runs").fetchall() == [(str(old),)]
+
+
+def test_leaderboard_refuses_one_run_id_from_two_checkpoint_files(tmp_path):
+    for name in ("old", "new"):
+        model = tmp_path / f"{name}.zip"
+        model.write_bytes(name.encode())
+        r = run(agent="sac-cirl", checkpoint=model)
+        with RecordStore(tmp_path / name / "records.sqlite") as store:
+            store.ensure_run(r)
+            store.add(r.run_id, rec(0, name == "old"))
+    with pytest.raises(ProtocolError, match=r"different checkpoint files in .*new.*old.*leave one of these databases out"):
+        load_records([tmp_path])
+    assert len(load_records([tmp_path / "old", tmp_path / "old" / "records.sqlite"])) == 1  # one file twice: once
+
+
+def test_runs_recorded_before_the_checkpoint_hash_adopt_their_next_checkpoint(tmp_path):
+    db = tmp_path / "records.sqlite"
+    conn = sqlite3.connect(db)  # a database of the schema before the hash column
+    conn.executescript(SCHEMA.replace(",\n    checkpoint_sha256 TEXT", ""))
+    conn.execute("INSERT INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
+    conn.commit()
+    assert "checkpoint_sha256" not in {c[1] for c in conn.execute("PRAGMA table_info(runs)")}
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"the weights the old records came from")
+    r = run(agent="sac-cirl", checkpoint=model)
+    values = dict(r.__dict__, run_id=r.run_id, config_hash=r.config_hash, created_at=0.0,
+                  builder_options="{}", encoder_options="{}", agent_options="{}")
+    values.pop("checkpoint_sha256")
+    conn.execute(f"INSERT INTO runs ({', '.join(values)}) VALUES ({', '.join(':' + k for k in values)})", values)
+    conn.commit()
+    conn.close()
+    with RecordStore(db) as store:
+        store.ensure_run(r)
+        assert store.conn.execute("SELECT checkpoint_sha256 FROM runs").fetchone()[0] == checkpoint_sha256(model)
+        model.write_bytes(b"a retraining")
+        with pytest.raises(ProtocolError, match="mix two agents"):
+            store.ensure_run(run(agent="sac-cirl", checkpoint=model))
+
+
+def test_checkpoint_hash_reads_a_file_or_a_folder(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "w.bin").write_bytes(b"x")
+    before = checkpoint_sha256(tmp_path / "a")
+    assert before == checkpoint_sha256(tmp_path / "a") and len(before) == 64
+    (tmp_path / "a" / "w.bin").rename(tmp_path / "a" / "v.bin")  # the same bytes under another name
+    assert checkpoint_sha256(tmp_path / "a") != before
+    assert checkpoint_sha256(tmp_path / "a" / "v.bin") != checkpoint_sha256(tmp_path / "a")
 
 
 def test_foreign_protocol_version_is_refused_without_writing(tmp_path):

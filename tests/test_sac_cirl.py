@@ -697,6 +697,31 @@ def test_replay_buffers_pickled_before_expert_labels_treat_demonstrations_as_lab
     assert old.sample_labelled(8).actions.shape == (8, 2)
 
 
+def test_records_refuse_another_checkpoint_file_of_the_same_run(trained, tmp_path, capsys):
+    from sgbench.cli import main
+    from sgbench.records import RecordStore
+    from sgbench.train import export_checkpoint
+
+    _, path = trained
+    shipped = export_checkpoint(path, tmp_path / "shipped")  # the same settings and seed, another file
+    out = tmp_path / "eval"
+
+    def evaluate(checkpoint, episodes=2):
+        return main(["evaluate", "--task", "pole", "--agent", "sac-cirl", "--encoder", "scene", "--text-encoder",
+                     "hashing", "--episodes", str(episodes), "--out", str(out), "--quiet", "--checkpoint", checkpoint])
+
+    assert evaluate(path) == 0
+    capsys.readouterr()
+    assert evaluate(str(shipped)) == 2  # refused: its episodes would join the first file's run
+    assert "would mix two agents" in capsys.readouterr().err
+    with RecordStore(out / "records.sqlite") as store:
+        assert len(store.episodes_frame()) == 2
+        assert store.conn.execute("SELECT checkpoint FROM runs").fetchall() == [(path,)]
+    assert evaluate(path, episodes=4) == 0  # the first file goes on
+    with RecordStore(out / "records.sqlite") as store:
+        assert len(store.episodes_frame()) == 4
+
+
 def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
     from sgbench.train import CirlSAC, export_checkpoint, read_sidecar
 
