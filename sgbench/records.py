@@ -188,7 +188,8 @@ class RecordStore:
         The run id is the configuration and seed, so a retrained or re-distilled checkpoint of
         the same settings (or of a changed ``baselines/`` standard) has the same id; its
         episodes must not join the old file's. Raises :class:`ProtocolError` then, before
-        writing anything. A run recorded before the guard (no hash) adopts this checkpoint's.
+        writing anything. A run without episodes yet, or recorded before the guard (no
+        hash), takes this checkpoint's.
         """
         values = asdict(run)
         values.update(run_id=run.run_id, config_hash=run.config_hash, created_at=time.time())
@@ -196,21 +197,21 @@ class RecordStore:
             values[k] = json.dumps(values[k], sort_keys=True)
         cols = ", ".join(values)
         marks = ", ".join(f":{k}" for k in values)
-        with self.conn:
-            row = self.conn.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE run_id=?",
-                                    (run.run_id,)).fetchone()
-            if row is None:
-                self.conn.execute(f"INSERT INTO runs ({cols}) VALUES ({marks})", values)
-                return
-            old_path, old_hash = row
-            if old_hash is not None and old_hash != run.checkpoint_sha256:
-                n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
+        with self.conn:  # one transaction: a concurrent evaluate of the same run inserts it once
+            self.conn.execute(f"INSERT OR IGNORE INTO runs ({cols}) VALUES ({marks})", values)
+            old_path, old_hash = self.conn.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE run_id=?",
+                                                   (run.run_id,)).fetchone()
+            n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
+            if old_hash is not None and old_hash != run.checkpoint_sha256 and n > 0:
                 raise ProtocolError(
                     f"{self.path}: run {run.run_id} has {n} episode records of checkpoint {old_path} "
                     f"(sha256 {old_hash[:12]}), but this checkpoint {run.checkpoint} is another file "
                     f"(sha256 {(run.checkpoint_sha256 or 'none')[:12]}): its episodes would mix two agents. "
                     f"Use another --out folder; nothing was written.")
-            if old_hash is None and run.checkpoint_sha256 is not None:
+            if n == 0:  # no episode yet: the run is this checkpoint's
+                self.conn.execute("UPDATE runs SET checkpoint=?, checkpoint_sha256=? WHERE run_id=?",
+                                  (run.checkpoint, run.checkpoint_sha256, run.run_id))
+            elif old_hash is None and run.checkpoint_sha256 is not None:
                 self.conn.execute("UPDATE runs SET checkpoint_sha256=? WHERE run_id=?",
                                   (run.checkpoint_sha256, run.run_id))
 

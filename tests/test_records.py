@@ -52,6 +52,7 @@ def test_records_of_another_checkpoint_file_never_join_a_run(tmp_path):
     assert retrained.run_id == first.run_id  # same settings and seed: the id alone cannot tell them apart
     db = tmp_path / "records.sqlite"
     with RecordStore(db) as store:
+        store.ensure_run(retrained)  # killed before its first episode: the run takes the next file
         store.ensure_run(first)
         store.add(first.run_id, rec(0, True))
         with pytest.raises(ProtocolError, match=r"1 episode records of checkpoint .*old.zip.*new.zip.*nothing was written"):
@@ -88,13 +89,16 @@ def test_runs_recorded_before_the_checkpoint_hash_adopt_their_next_checkpoint(tm
                   builder_options="{}", encoder_options="{}", agent_options="{}")
     values.pop("checkpoint_sha256")
     conn.execute(f"INSERT INTO runs ({', '.join(values)}) VALUES ({', '.join(':' + k for k in values)})", values)
+    episode = dict(rec(0, True).__dict__, run_id=r.run_id, recorded_at=0.0)
+    episode.pop("extra")
+    conn.execute(f"INSERT INTO episodes ({', '.join(episode)}) VALUES ({', '.join(':' + k for k in episode)})", episode)
     conn.commit()
     conn.close()
     with RecordStore(db) as store:
         store.ensure_run(r)
         assert store.conn.execute("SELECT checkpoint_sha256 FROM runs").fetchone()[0] == checkpoint_sha256(model)
         model.write_bytes(b"a retraining")
-        with pytest.raises(ProtocolError, match="mix two agents"):
+        with pytest.raises(ProtocolError, match="1 episode records of .*mix two agents"):
             store.ensure_run(run(agent="sac-cirl", checkpoint=model))
 
 
