@@ -197,8 +197,10 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
         written += [md, csv, png]
         sections.append(f"## {task} ({track} track, protocol v{version})\n\n{md_text}\n\n![{stem}]({stem}.png)\n")
     if not frame.empty:
-        summary = frame.groupby(["protocol_version", "track", "task", "agent", "builder", "encoder", "seed",
-                                 "budget", "config_hash", "run_id"]).agg(
+        # the checkpoint's hash names the agent file behind each run; untrained agents have none
+        keys = ["protocol_version", "track", "task", "agent", "builder", "encoder", "seed", "budget",
+                "config_hash", "run_id"] + (["checkpoint_sha256"] if "checkpoint_sha256" in frame else [])
+        summary = frame.groupby(keys, dropna=False).agg(
             episodes=("success", "size"), SR=("success", "mean"), SPL=("spl", "mean"),
             collisions=("collision", "mean"), time_outs=("time_out", "mean"), steps=("steps", "mean")).reset_index()
         path = out / "records-summary.csv"

@@ -112,6 +112,21 @@ def test_checkpoint_hash_reads_a_file_or_a_folder(tmp_path):
     assert checkpoint_sha256(tmp_path / "a" / "v.bin") != checkpoint_sha256(tmp_path / "a")
 
 
+def test_records_summary_names_each_runs_checkpoint_and_keeps_untrained_agents(tmp_path):
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"weights")
+    with RecordStore(tmp_path / "records.sqlite") as store:
+        for r in (run(), run(agent="sac-cirl", encoder="scene", checkpoint=model)):
+            store.ensure_run(r)
+            store.add(r.run_id, rec(0, True))
+            store.add(r.run_id, rec(1, False))
+    write_leaderboard(load_records([tmp_path]), tmp_path / "board")
+    summary = pd.read_csv(tmp_path / "board" / "records-summary.csv").set_index("agent")
+    assert list(summary.index) == ["oracle", "sac-cirl"] and list(summary["episodes"]) == [2, 2]
+    assert pd.isna(summary.loc["oracle", "checkpoint_sha256"])
+    assert summary.loc["sac-cirl", "checkpoint_sha256"] == checkpoint_sha256(model)
+
+
 def test_foreign_protocol_version_is_refused_without_writing(tmp_path):
     db = tmp_path / "records.sqlite"
     with RecordStore(db):
