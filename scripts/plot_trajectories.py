@@ -20,7 +20,7 @@ import numpy as np
 def play(task: str, checkpoint: str, every: int):
     from sgbench.evaluate import EpisodeRunner, EvalConfig
     from sgbench.protocol import load_episode_set
-    from sgbench.train import read_sidecar
+    from sgbench.training.checkpoints import read_sidecar
 
     meta = read_sidecar(checkpoint)
     config = EvalConfig(task=task, agent="sac-cirl", builder=meta["builder"],

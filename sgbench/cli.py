@@ -97,7 +97,7 @@ def _cmd_demo(args) -> int:
         config = EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
                             episodes=args.episodes)
         if agent == "sac-cirl":  # the shipped checkpoints only: the demo never trains
-            from sgbench.train import shipped_seeds
+            from sgbench.training.checkpoints import shipped_seeds
 
             seeds = shipped_seeds(args.task, builder="ground-truth", encoder="scene")
             if not seeds:
@@ -359,7 +359,8 @@ def _cmd_leaderboard(args) -> int:
 
 def _cmd_train(args) -> int:
     from sgbench.registry import parse_options
-    from sgbench.train import TrainSettings, run_training
+    from sgbench.training.config import TrainSettings
+    from sgbench.training.run import run_training
 
     if args.agent != "sac-cirl":
         raise ValueError(f"sgbench train trains sac-cirl only, got --agent {args.agent!r}")

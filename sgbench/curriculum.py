@@ -138,7 +138,7 @@ class CurriculumWrapper(gym.Wrapper):
     Every reset is seeded with ``(seed, episode index)`` (so a resumed run continues the
     same episode stream). At the end of an episode ``info`` gets ``episode_index``,
     ``episode_return``, ``episode_length``, ``level_R``, ``level_phi`` (the level it was
-    played at) and ``demo`` (from an inner :class:`sgbench.train.ImitationWrapper`).
+    played at) and ``demo`` (from an inner :class:`sgbench.training.imitation.ImitationWrapper`).
 
     :param curriculum: the level keeper, or ``None`` for no curriculum (the task's own
         start distribution; the level columns then read NaN).

@@ -33,11 +33,11 @@ def test_the_paper_map_is_the_identity_and_unknown_maps_are_refused():
 
 def test_training_env_stores_expert_actions_in_the_agents_terms():
     from sgbench.curriculum import Curriculum, CurriculumConfig
-    from sgbench.train import TrainSettings, _hyper, make_env
+    from sgbench.train import TrainSettings, make_env, resolve_hyper
 
     settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=1.0,
                              hyper=dict(action_map="stop-zone"))
-    hyper, _ = _hyper(settings)
+    hyper, _ = resolve_hyper(settings)
     env = make_env(settings, hyper, Curriculum(CurriculumConfig(r_start=2.0, phi_start=1.5)))  # 86 deg off
     env.reset()
     stored = []

@@ -94,10 +94,10 @@ def test_imitation_transitions_store_the_executed_action_and_the_demo_flag():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sgbench.encoders.extractor import SceneGraphExtractor
-    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
     settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=1.0)
-    hyper, cur = _hyper(settings)
+    hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
     executed = []
 
@@ -269,18 +269,19 @@ def test_training_resumes_from_the_last_checkpoint(trained):
 
 def test_an_interrupted_run_resumes_from_its_periodic_checkpoint(tmp_path, monkeypatch):
     import sgbench.train as train
+    import sgbench.training.logs as training_logs
 
     settings = train.TrainSettings(task="pole", text_encoder="hashing", budget=320, out=str(tmp_path),
                                    hyper=dict(TINY), imitation=False)
-    real_plot = train.plot_training
+    real_plot = training_logs.plot_training
 
     def crash(*args, **kwargs):  # the first periodic checkpoint is written, then the run "dies"
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(train, "plot_training", crash)
+    monkeypatch.setattr(training_logs, "plot_training", crash)
     with pytest.raises(KeyboardInterrupt):
         train.run_training(settings, progress=False, log=lambda m: None)
-    monkeypatch.setattr(train, "plot_training", real_plot)
+    monkeypatch.setattr(training_logs, "plot_training", real_plot)
     assert not (settings.run_dir() / "model.zip").exists()
     logs = []
     path = train.run_training(settings, progress=False, log=logs.append)
@@ -380,10 +381,10 @@ def test_behaviour_cloning_pulls_the_actor_towards_demonstrations_the_critic_pre
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sgbench.encoders.extractor import SceneGraphExtractor
-    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
     settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5)
-    hyper, cur = _hyper(settings)
+    hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
     model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
                     replay_buffer_class=SceneGraphReplayBuffer, seed=0, device="cpu",
@@ -426,11 +427,11 @@ def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_read
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sgbench.encoders.extractor import SceneGraphExtractor
-    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
     settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5,
                              hyper={"expert_labels": "all"})
-    hyper, cur = _hyper(settings)
+    hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
     seen = []
 
@@ -479,11 +480,11 @@ def _labelled_model(encoder: str, steps: int = 300, task: str = "pole"):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from sgbench.encoders.extractor import SceneGraphExtractor
-    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, _hyper, make_env
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
     settings = TrainSettings(task=task, text_encoder="hashing", imitation_share=0.5, encoder=encoder,
                              hyper={"expert_labels": "all"})
-    hyper, cur = _hyper(settings)
+    hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
     model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
                     replay_buffer_class=SceneGraphReplayBuffer, seed=0, device="cpu",
@@ -514,7 +515,7 @@ def test_distillation_fits_the_actor_to_the_expert_labels_and_leaves_the_critic(
     critic = [p.detach().clone() for p in model.critic.parameters()]
     extractor = [p.detach().clone() for p in model.actor.features_extractor.parameters()]
     assert bool(extractor) is (encoder == "attention")
-    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=fresh)
+    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=fresh).loss
     after = _label_error(model)
     assert after < 0.5 * before, (before, after)
     assert loss == pytest.approx(after, rel=0.5, abs=0.05)  # the reported error is the fit's
@@ -535,15 +536,15 @@ def test_standardized_distillation_fits_and_folds_back_into_an_actor_of_the_raw_
         start = model.actor(obs, deterministic=True).clone()
     # no learning: standardizing (and whitening), leaving out the constant features and folding back is the same
     # function on the data set
-    model.distill(3, batch_size=16, learning_rate=1e-12, standardize=True, whiten=whiten)
+    fit = model.distill(3, batch_size=16, learning_rate=1e-12, standardize=True, whiten=whiten)
     with th.no_grad():
         assert th.allclose(model.actor(obs, deterministic=True), start, atol=1e-4 if whiten else 1e-5)
     first = model.actor.latent_pi[0].weight
     assert (first == 0).all(dim=0).any()  # the pole's constant graph and command features get no weight
     varying = int((first != 0).any(dim=0).sum())
-    assert model.distill_inputs <= varying if whiten else model.distill_inputs == varying
+    assert fit.inputs <= varying if whiten else fit.inputs == varying
     before = _label_error(model)
-    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, standardize=True, whiten=whiten)
+    loss = model.distill(600, batch_size=64, learning_rate=3e-3, fresh=True, standardize=True, whiten=whiten).loss
     after = _label_error(model)  # through the actor on raw observations: the folded layer is the fitted one
     assert after < 0.5 * before and loss == pytest.approx(after, rel=0.5, abs=0.05), (before, after, loss)
     env.close()
@@ -562,8 +563,8 @@ def test_whitening_fits_only_the_directions_the_features_span():
     varies = feats.std(dim=0) > 1e-5 * (1.0 + feats.mean(dim=0).abs())
     z = (feats[:, varies] - feats[:, varies].mean(dim=0)) / feats[:, varies].std(dim=0)
     rank = int(th.linalg.matrix_rank(z.double(), rtol=max(z.shape) * th.finfo(th.float32).eps))
-    model.distill(5, batch_size=16, standardize=True, whiten=True)
-    assert model.distill_inputs == rank and rank < int(varies.sum()), (rank, int(varies.sum()))
+    assert rank < int(varies.sum()), (rank, int(varies.sum()))
+    assert model.distill(5, batch_size=16, standardize=True, whiten=True).inputs == rank
     with pytest.raises(ValueError, match="needs standardize"):
         model.distill(5, whiten=True)
     env.close()
@@ -737,17 +738,19 @@ def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
 
 def test_evaluate_uses_a_shipped_checkpoint_only_for_its_own_configuration(trained, tmp_path, monkeypatch):
     import sgbench.train as train
+    import sgbench.training.checkpoints as checkpoints
+    import sgbench.training.config as config
     from sgbench.evaluate import EvalConfig, evaluate
 
     settings, path = trained
-    monkeypatch.setattr(train, "SHIPPED_DIR", tmp_path / "shipped")
+    monkeypatch.setattr(checkpoints, "SHIPPED_DIR", tmp_path / "shipped")
     shipped = train.export_checkpoint(path, tmp_path / "shipped" / settings.run_dir().name)
     steps = train.read_sidecar(shipped)["steps_done"]  # 300, or more once the resume test has extended the run
     assert train.shipped_checkpoint(settings, steps) == shipped
     # trained with other hyper-parameters than baselines/sac-cirl.toml's: not used for the toml's settings
     assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "hyper": {}}), steps) is None
-    real = train.load_baseline
-    monkeypatch.setattr(train, "load_baseline", lambda *a: {**real(*a), "hyper": {**real(*a)["hyper"], **TINY}})
+    real = config.load_baseline
+    monkeypatch.setattr(config, "load_baseline", lambda *a: {**real(*a), "hyper": {**real(*a)["hyper"], **TINY}})
     assert train.shipped_checkpoint(settings, steps + 100) is None  # another budget
     assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "seed": 1}), steps) is None
     assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "imitation": False}), steps) is None
@@ -759,9 +762,10 @@ def test_evaluate_uses_a_shipped_checkpoint_only_for_its_own_configuration(train
 
 def test_demo_evaluates_shipped_checkpoints_and_never_trains(tmp_path, monkeypatch, capsys):
     import sgbench.train as train
+    import sgbench.training.checkpoints as checkpoints
     from sgbench.cli import main
 
-    monkeypatch.setattr(train, "SHIPPED_DIR", tmp_path / "nothing-shipped")
+    monkeypatch.setattr(checkpoints, "SHIPPED_DIR", tmp_path / "nothing-shipped")
     assert train.shipped_seeds("pole") == []
     out = tmp_path / "demo"
     assert main(["demo", "--agents", "oracle", "sac-cirl", "--episodes", "2", "--workers", "1", "--out", str(out),
@@ -806,12 +810,13 @@ def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, b
 
 def test_the_curriculum_default_is_the_baseline_files_and_the_flags_override_it(monkeypatch, tmp_path):
     import sgbench.train as train
+    import sgbench.training.config as config
     from sgbench.agents.sac_cirl import SacCirlAgent
     from sgbench.cli import build_parser
 
-    real = train.load_baseline
+    real = config.load_baseline
     for standard in (True, False):
-        monkeypatch.setattr(train, "load_baseline", lambda *a, s=standard: {**real(*a), "train": {"curriculum": s}})
+        monkeypatch.setattr(config, "load_baseline", lambda *a, s=standard: {**real(*a), "train": {"curriculum": s}})
         assert train.TrainSettings(task="pole").curriculum is standard
         for flags, want in (([], standard), (["--curriculum"], True), (["--no-curriculum"], False)):
             args = build_parser().parse_args(["train", "--task", "pole", *flags])

@@ -12,7 +12,7 @@ TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share", "shaping")
 
 
 def _settings(config, seed: int, budget: int | None, out_dir):
-    from sgbench.train import TrainSettings
+    from sgbench.training.config import TrainSettings
 
     options = dict(config.agent_options or {})
     unknown = set(options) - set(TRAIN_OPTIONS)
@@ -38,7 +38,7 @@ class SacCirlAgent:
     ``--curriculum``).
 
     Acting is the deterministic ``model.predict`` of a checkpoint written by
-    :func:`sgbench.train.run_training` (``sgbench train``); the checkpoint's JSON sidecar
+    :func:`sgbench.training.run.run_training` (``sgbench train``); the checkpoint's JSON sidecar
     names the task, track, builder, encoder and text encoder it was trained for.
 
     :param env: the env, wrapped in :class:`sgbench.wrappers.SceneGraphObservation`.
@@ -52,7 +52,9 @@ class SacCirlAgent:
 
     def __init__(self, env, seed: int = 0, checkpoint: str | None = None, encoder: str = "scene",
                  encoder_options: dict | None = None, **train_options):
-        from sgbench.train import HYPER_ADDED, CirlSAC, read_sidecar
+        from sgbench.training.checkpoints import read_sidecar
+        from sgbench.training.cirl_sac import CirlSAC
+        from sgbench.training.config import HYPER_ADDED
 
         if checkpoint is None:
             raise ValueError("sac-cirl needs a checkpoint (train one with `sgbench train`)")
@@ -74,7 +76,7 @@ class SacCirlAgent:
 
     @classmethod
     def standard_budget(cls, task: str) -> int:
-        from sgbench.train import standard_budget
+        from sgbench.training.config import standard_budget
 
         return standard_budget(task)
 
@@ -82,7 +84,8 @@ class SacCirlAgent:
     def train(cls, config, seed: int, budget: int, out_dir) -> str:
         """The shipped checkpoint of ``baselines/checkpoints/`` for this configuration, seed and
         budget if there is one (unless ``config.retrain``), else a new (or resumed) training run."""
-        from sgbench.train import run_training, shipped_checkpoint
+        from sgbench.training.checkpoints import shipped_checkpoint
+        from sgbench.training.run import run_training
 
         settings = _settings(config, seed, budget, out_dir)
         shipped = None if getattr(config, "retrain", False) else shipped_checkpoint(settings, budget)
@@ -102,7 +105,8 @@ class SacCirlAgent:
         records are the standard configuration's; any other is a configuration of its own on
         the leaderboard, e.g. ``sac-cirl (curriculum=true, expert_labels="demos", ...)``.
         """
-        from sgbench.train import HYPER_ADDED, load_baseline, read_sidecar, standard_switches
+        from sgbench.training.checkpoints import read_sidecar
+        from sgbench.training.config import HYPER_ADDED, load_baseline, standard_switches
 
         meta = read_sidecar(path)
         standard = dict(HYPER_ADDED, **load_baseline()["hyper"])
@@ -115,7 +119,7 @@ class SacCirlAgent:
 
     @classmethod
     def check_checkpoint(cls, path, config) -> None:
-        from sgbench.train import check_identity, read_sidecar
+        from sgbench.training.checkpoints import check_identity, read_sidecar
 
         meta = read_sidecar(path)
         check_identity(meta, _settings(config, 0, None, ".").identity(), f"checkpoint {path}")

@@ -55,19 +55,22 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     import torch
     from stable_baselines3 import SAC
 
-    import sgbench.train as train
     from sgbench.agents.oracle import OracleAgent
+    from sgbench.training import run as training_run
+    from sgbench.training.checkpoints import read_sidecar
+    from sgbench.training.cirl_sac import CirlSAC
+    from sgbench.training.config import TrainSettings, resolve_hyper
     from sgbench.text import DEFAULT_TEXT_ENCODER
 
     torch.set_num_threads(1)
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
-    settings = train.TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
-                                   budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
-                                                                     checkpoint_every=10 * steps))
-    hyper, _ = train._hyper(settings)
+    settings = TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
+                             budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
+                                                               checkpoint_every=10 * steps))
+    hyper, _ = resolve_hyper(settings)
     totals: dict[str, float] = defaultdict(float)
-    real = (train.CirlSAC.train, train.CirlSAC._behaviour_cloning_step, train.make_env, OracleAgent.label)
-    sac_train = train.SAC.train
+    real = (CirlSAC.train, CirlSAC._behaviour_cloning_step, training_run.make_env, OracleAgent.label)
+    sac_train = SAC.train
 
     def timed_make_env(*args, **kwargs):
         env = real[2](*args, **kwargs)
@@ -77,24 +80,24 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
 
     features = {}
     try:
-        train.SAC.train = timed(sac_train, "sac_update", totals)
-        train.CirlSAC._behaviour_cloning_step = timed(real[1], "bc_update", totals)
-        train.make_env = timed_make_env
+        SAC.train = timed(sac_train, "sac_update", totals)
+        CirlSAC._behaviour_cloning_step = timed(real[1], "bc_update", totals)
+        training_run.make_env = timed_make_env
         OracleAgent.label = timed(real[3], "expert_labels", totals)
         progress(f"sac-cirl: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
         t0 = time.perf_counter()
-        path = train.run_training(settings, progress=False, log=lambda m: None)
+        path = training_run.run_training(settings, progress=False, log=lambda m: None)
         wall = time.perf_counter() - t0
-        model = train.CirlSAC.load(path, device="cpu")
+        model = CirlSAC.load(path, device="cpu")
         features["dim"] = int(model.policy.actor.features_extractor.features_dim)
         features["widths"] = list(model.actor.net_arch)  # the final actor's: the distilled head where there is one
-        meta = train.read_sidecar(path)
+        meta = read_sidecar(path)
         learn_s = steps / float(meta["steps_per_s"])  # the time inside SB3's learn()
         distill_s, distill_inputs = meta.get("distill_s"), meta.get("distill_inputs")
     finally:
-        train.SAC.train = sac_train
-        train.CirlSAC._behaviour_cloning_step = real[1]
-        train.make_env = real[2]
+        SAC.train = sac_train
+        CirlSAC._behaviour_cloning_step = real[1]
+        training_run.make_env = real[2]
         OracleAgent.label = real[3]
         shutil.rmtree(out, ignore_errors=True)
 

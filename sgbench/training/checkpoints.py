@@ -1,0 +1,158 @@
+"""sac-cirl checkpoints: sidecars, the identity a checkpoint must match, export and the shipped ones."""
+
+from __future__ import annotations
+
+import json
+import random
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from sgbench.training.cirl_sac import CirlSAC
+from sgbench.training.config import BASELINE_FILE, HYPER_ADDED, TrainSettings, resolve_hyper, standard_budget
+
+CHECKPOINT_VERSION = 1
+"""The sidecar format this sgbench reads and writes (``checkpoint_version``)."""
+
+RUN_KEYS = ("seed", "curriculum", "imitation", "shaping", "hyper")
+"""What a finished or interrupted run in the same directory must share with a new request."""
+
+
+def run_difference(found: dict, wanted: dict, before_distill: bool = False) -> str | None:
+    """The first of :data:`RUN_KEYS` on which a checkpoint's sidecar ``found`` and ``wanted``
+    differ (hyper-parameters it predates count with their :data:`HYPER_ADDED` value), or None.
+
+    ``before_distill``: ``found`` is a resume checkpoint, taken before the distillation, so
+    the ``distill_*`` hyper-parameters do not tell it apart: a run whose distillation
+    settings changed resumes from it and distils again, without a new environment step.
+    """
+    for key in RUN_KEYS:
+        have = dict(HYPER_ADDED, **found.get(key, {})) if key == "hyper" else found.get(key)
+        want = wanted[key]
+        if key == "hyper" and before_distill:
+            have, want = ({k: v for k, v in h.items() if not k.startswith("distill_")} for h in (have, want))
+        if have != want:
+            return key
+    return None
+
+
+def check_same_run(found: dict, wanted: dict, where: str, before_distill: bool = False) -> None:
+    key = run_difference(found, wanted, before_distill)
+    if key is not None:
+        raise ValueError(f"{where} has {key}={found.get(key)!r}, this run {wanted[key]!r}: "
+                         f"use another --out or delete it")
+
+
+def sidecar_path(checkpoint: str | Path) -> Path:
+    p = Path(checkpoint)
+    return p.with_suffix(".json") if p.suffix == ".zip" else Path(str(p) + ".json")
+
+
+def read_sidecar(checkpoint: str | Path) -> dict:
+    path = sidecar_path(checkpoint)
+    if not Path(checkpoint).exists():
+        raise FileNotFoundError(f"checkpoint {checkpoint} does not exist")
+    if not path.exists():
+        raise ValueError(f"checkpoint {checkpoint} has no sidecar {path.name}: not a sac-cirl checkpoint")
+    return json.loads(path.read_text())
+
+
+def check_identity(meta: dict, expected: dict, where: str) -> None:
+    if meta.get("checkpoint_version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{where}: checkpoint format version {meta.get('checkpoint_version')!r}, "
+                         f"this sgbench reads {CHECKPOINT_VERSION}")
+    for key, want in expected.items():
+        got = meta.get(key)
+        if got != want:
+            raise ValueError(f"{where} was trained for {key} {got!r}, but this run uses {key} {want!r}")
+
+
+def save_checkpoint(model, path: Path, meta: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(path)
+    sidecar_path(path).write_text(json.dumps(meta, indent=2, sort_keys=True))
+    return path
+
+
+SHIPPED_DIR = BASELINE_FILE.parent / "checkpoints"
+"""Where the repository ships trained checkpoints (``baselines/checkpoints/<run name>/model.zip``)."""
+
+
+def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
+    """Write ``checkpoint`` (a final ``model.zip``) to ``out_dir/model.zip`` with the actor's
+    weights only (no critics, no optimizer state: a tenth of the size), its sidecar and its
+    training plots.
+
+    The result acts exactly like the original (acting reads the actor alone); it cannot
+    resume training (its critics load as new). This is how ``baselines/checkpoints/`` is
+    written.
+    """
+    import shutil
+
+    src = Path(checkpoint)
+    meta = read_sidecar(src)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model = CirlSAC.load(src, device="cpu")
+    full = model.get_parameters
+
+    def actor_only():  # acting reads the actor alone: no critics, no optimizer state
+        return {"policy": {k: v for k, v in full()["policy"].items() if k.startswith("actor.")}}
+
+    model.get_parameters = actor_only
+    model._get_torch_save_params = lambda: (["policy"], [])
+    dst = out / "model.zip"
+    model.save(dst, exclude=["get_parameters", "_get_torch_save_params"])  # not the overrides themselves
+    sidecar_path(dst).write_text(json.dumps(dict(meta, exported_from=str(src)), indent=2, sort_keys=True))
+    for name in ("episodes.csv", "curriculum.png", "success.png"):
+        if (src.parent / name).exists():
+            shutil.copy2(src.parent / name, out / name)
+    return dst
+
+
+def shipped_checkpoint(settings: TrainSettings, budget: int) -> Path | None:
+    """The checkpoint shipped in :data:`SHIPPED_DIR` for these settings and budget, or None.
+
+    It must have been trained with the same identity (task, track, builder, encoder, text
+    encoder and their options), seed, switches, number of steps and the hyper-parameters
+    and curriculum of today's ``baselines/sac-cirl.toml``: a checkpoint made under other
+    settings is not used.
+    """
+    path = SHIPPED_DIR / settings.run_dir().name / "model.zip"
+    if not path.exists():
+        return None
+    meta = read_sidecar(path)
+    try:
+        check_identity(meta, settings.identity(), f"shipped checkpoint {path}")
+    except ValueError:
+        return None
+    hyper, cur = resolve_hyper(settings)
+    wanted = dict(seed=settings.seed, curriculum=settings.curriculum, imitation=settings.imitation,
+                  shaping=settings.shaping, hyper=hyper)
+    same = (run_difference(meta, wanted) is None and meta.get("steps_done") == budget
+            and meta.get("curriculum_config") == asdict(cur))
+    return path if same else None
+
+
+def shipped_seeds(task: str, builder: str = "ground-truth", encoder: str = "scene", max_seed: int = 10) -> list[int]:
+    """The seeds (of 0 .. max_seed - 1) with a usable shipped checkpoint for (task, builder, encoder) at the standard budget."""
+    budget = standard_budget(task)
+    return [seed for seed in range(max_seed)
+            if shipped_checkpoint(TrainSettings(task=task, builder=builder, encoder=encoder, seed=seed), budget)]
+
+
+def rng_state() -> dict:
+    """The torch, NumPy and Python RNG states (a resume checkpoint's)."""
+    import torch
+
+    return dict(torch=torch.get_rng_state(), numpy=np.random.get_state(), python=random.getstate())
+
+
+def restore_rng_state(state: dict) -> None:
+    """Set the RNGs to a :func:`rng_state`."""
+    import torch
+
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])

@@ -1,0 +1,162 @@
+"""The sac-cirl standard (``baselines/sac-cirl.toml``) and one run's settings.
+
+:class:`TrainSettings` names a run (task, builder, encoder, track, seed, switches and
+overrides); :func:`resolve_hyper` merges its overrides into the baseline file's ``[hyper]``
+and ``[curriculum]`` tables and checks them before any file is written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sgbench.curriculum import CurriculumConfig
+from sgbench.sim.spec import tomllib
+from sgbench.text import DEFAULT_TEXT_ENCODER
+
+BASELINE_FILE = Path(__file__).resolve().parents[2] / "baselines" / "sac-cirl.toml"
+EXPERT_LABELS = ("demos", "all")
+"""Which transitions carry the expert's action: demonstration steps only, or every step."""
+
+
+def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
+    """The parsed ``baselines/sac-cirl.toml``: ``train``, ``hyper``, ``curriculum`` and ``budgets`` tables."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"sac-cirl baseline file {path} is missing")
+    with path.open("rb") as f:
+        data = tomllib.load(f)
+    for table in ("train", "hyper", "curriculum", "budgets"):
+        data.setdefault(table, {})
+    unknown = set(data["train"]) - set(TRAIN_DEFAULTS)
+    if unknown:
+        raise ValueError(f"{path}: unknown [train] keys {sorted(unknown)}; valid: {sorted(TRAIN_DEFAULTS)}")
+    return data
+
+
+TRAIN_DEFAULTS = {"curriculum": True}
+"""``[train]`` switches of the baseline file (what ``sgbench train`` does unless told otherwise), and
+their value where the file does not set them."""
+
+
+def standard_switches() -> dict:
+    """The standard training switches: :data:`TRAIN_DEFAULTS` with the ``[train]`` table of the baseline file."""
+    return dict(TRAIN_DEFAULTS, **load_baseline()["train"])
+
+
+def one_of(what: str, value, valid: tuple):
+    """``value`` if it is in ``valid``; else a ValueError naming ``what``."""
+    if value not in valid:
+        raise ValueError(f"{what} must be one of {valid}, got {value!r}")
+    return value
+
+
+HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
+               "bc_steps": 1, "bc_batch_size": 0, "distill_steps": 0, "distill_batch_size": 256,
+               "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": [],
+               "distill_net_arch": [], "distill_standardize": False, "distill_whiten": False}
+"""``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
+
+
+@dataclass
+class TrainSettings:
+    """One sac-cirl training run: what it learns on (task, track, builder, encoder, text encoder and
+    their options), its seed and budget (environment steps; None: the task's standard budget), its
+    output folder and switches, and its overrides of the baseline file."""
+
+    task: str
+    builder: str = "ground-truth"
+    builder_options: dict = field(default_factory=dict)
+    encoder: str = "scene"
+    encoder_options: dict = field(default_factory=dict)
+    text_encoder: str = DEFAULT_TEXT_ENCODER
+    track: str = "state"
+    seed: int = 0
+    budget: int | None = None
+    out: str = "runs/train"
+    curriculum: bool | None = None
+    """The (R, phi) curriculum on or off; None: the baseline file's ``[train] curriculum``."""
+    imitation: bool = True
+    imitation_share: float | None = None
+    shaping: bool = True
+    """Train on the paper's reward plus :mod:`sgbench.shaping`'s progress term (weights in ``[hyper]``)."""
+    hyper: dict = field(default_factory=dict)
+    """Overrides of the ``[hyper]`` table of ``baselines/sac-cirl.toml``."""
+    curriculum_options: dict = field(default_factory=dict)
+    """Overrides of the ``[curriculum]`` table."""
+
+    def __post_init__(self):
+        if self.curriculum is None:
+            self.curriculum = bool(standard_switches()["curriculum"])
+
+    def identity(self) -> dict:
+        """What a checkpoint must match to be evaluated or resumed under these settings."""
+        from sgbench.sim.tasks import get_task_spec
+
+        return dict(task=get_task_spec(self.task).name, track=self.track, builder=self.builder,
+                    builder_options=self.builder_options, encoder=self.encoder, encoder_options=self.encoder_options,
+                    text_encoder=self.text_encoder)
+
+    def run_dir(self) -> Path:
+        from sgbench.sim.tasks import get_task_spec
+
+        name = f"{get_task_spec(self.task).name}-{self.builder}-{self.encoder}-{self.track}-seed{self.seed}"
+        return Path(self.out) / name
+
+
+def standard_budget(task: str) -> int:
+    """The task's standard training budget (environment steps) from the ``[budgets]`` table."""
+    from sgbench.sim.tasks import get_task_spec
+
+    budgets = load_baseline()["budgets"]
+    name = get_task_spec(task).name
+    if name not in budgets:
+        raise ValueError(f"no sac-cirl budget for task {name!r} in {BASELINE_FILE}; pass --budget")
+    return int(budgets[name])
+
+
+def expert_options(hyper: dict) -> dict:
+    """The control module's :class:`sgbench.agents.oracle.OracleAgent` options from the ``[hyper]`` table."""
+    return dict(speed=float(hyper["expert_speed"]),
+                follower_options=dict(turn_gain=float(hyper["expert_turn_gain"]),
+                                      slowdown_distance=float(hyper["expert_slowdown_distance"])))
+
+
+def resolve_hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
+    """The run's ``[hyper]`` table (the baseline file's, with ``settings.hyper`` and the
+    imitation share applied) and its curriculum configuration; a ValueError naming the
+    first bad value."""
+    base = load_baseline()
+    hyper = dict(base["hyper"])
+    unknown = set(settings.hyper) - set(hyper)
+    if unknown:
+        raise ValueError(f"unknown sac-cirl hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
+    hyper.update(settings.hyper)
+    if int(hyper["bc_steps"]) < 1 or int(hyper["bc_batch_size"]) < 0:
+        raise ValueError(f"need bc_steps >= 1 and bc_batch_size >= 0 (0: SAC's batch size), "
+                         f"got bc_steps={hyper['bc_steps']}, bc_batch_size={hyper['bc_batch_size']}")
+    one_of("expert_labels", hyper["expert_labels"], EXPERT_LABELS)  # before any file is written
+    if int(hyper["distill_steps"]) < 0 or int(hyper["distill_batch_size"]) < 1 or float(hyper["distill_learning_rate"]) <= 0:
+        raise ValueError(f"need distill_steps >= 0, distill_batch_size >= 1 and distill_learning_rate > 0, got "
+                         f"distill_steps={hyper['distill_steps']}, distill_batch_size={hyper['distill_batch_size']}, "
+                         f"distill_learning_rate={hyper['distill_learning_rate']}")
+    for key, empty in (("actor_net_arch", "net_arch"), ("distill_net_arch", "the actor's")):
+        arch = hyper[key]
+        if not (isinstance(arch, list) and all(isinstance(n, int) and n > 0 for n in arch)):
+            raise ValueError(f"{key} must be a list of positive layer widths ([]: {empty}), got {arch!r}")
+    if hyper["distill_net_arch"] and int(hyper["distill_steps"]) > 0 and not hyper["distill_fresh"]:
+        raise ValueError(f"distill_net_arch={hyper['distill_net_arch']} needs distill_fresh=true: "
+                         f"an actor of new widths starts from new weights")
+    if hyper["distill_whiten"] and not hyper["distill_standardize"]:
+        raise ValueError("distill_whiten=true needs distill_standardize=true: it projects the standardized features")
+    if settings.imitation_share is not None:
+        hyper["imitation_share"] = float(settings.imitation_share)
+    cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
+    return hyper, cur
+
+
+def policy_net_arch(hyper: dict):
+    """SB3's ``net_arch``: ``net_arch`` for actor and critics, or ``actor_net_arch`` for the actor where set."""
+    if list(hyper["actor_net_arch"]):
+        return dict(pi=list(hyper["actor_net_arch"]), qf=list(hyper["net_arch"]))
+    return list(hyper["net_arch"])

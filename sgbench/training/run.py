@@ -1,0 +1,225 @@
+"""One sac-cirl training run: the env stack, the SAC model, progress, logs, checkpoints and resume."""
+
+from __future__ import annotations
+
+import csv
+import math
+import pickle
+import time
+from dataclasses import asdict
+
+from sgbench.curriculum import Curriculum, CurriculumWrapper
+from sgbench.training import logs
+from sgbench.training.checkpoints import (CHECKPOINT_VERSION, check_identity, check_same_run, read_sidecar,
+                                          restore_rng_state, rng_state, run_difference, save_checkpoint,
+                                          sidecar_path)
+from sgbench.training.cirl_sac import CirlSAC
+from sgbench.training.config import TrainSettings, expert_options, policy_net_arch, resolve_hyper, standard_budget
+from sgbench.training.imitation import ImitationWrapper
+from sgbench.training.replay import SceneGraphReplayBuffer
+
+
+def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0):
+    """The training env: the task, the progress shaping, the scene-graph observation, the
+    imitation (the control module's episodes and labels), the curriculum and the action map,
+    from the inside out. ``episode_index``: where a resumed run's episode count stands."""
+    from sgbench.sim.gym_env import NavigationGymEnv
+    from sgbench.wrappers import SceneGraphObservation
+
+    env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder)
+    distance_weight, angle_weight = float(hyper["shaping_distance"]), float(hyper["shaping_angle"])
+    if settings.shaping and (distance_weight > 0 or angle_weight > 0):
+        from sgbench.shaping import ProgressShaping
+
+        env = ProgressShaping(env, distance_weight=distance_weight, angle_weight=angle_weight)
+    env = SceneGraphObservation(env, builder=settings.builder, builder_options=settings.builder_options)
+    share = float(hyper["imitation_share"])
+    env = ImitationWrapper(env, share=share if settings.imitation else 0.0, seed=settings.seed,
+                           expert_options=expert_options(hyper), starts=str(hyper["demo_starts"]),
+                           labels=str(hyper["expert_labels"]))
+    env = CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
+    action_map = str(hyper["action_map"])
+    if action_map != "paper":
+        from sgbench.action_maps import AgentAction
+
+        env = AgentAction(env, action_map)
+    return env
+
+
+def run_training(settings: TrainSettings, progress: bool = True, log=print) -> str:
+    """Train (or resume, or return the finished checkpoint of) one run; returns the final ``model.zip``."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from tqdm import tqdm
+
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.protocol import PROTOCOL_VERSION
+
+    torch.set_num_threads(1)
+    Buffer = SceneGraphReplayBuffer
+    hyper, cur_config = resolve_hyper(settings)
+    budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task))
+    if budget <= 0:
+        raise ValueError(f"budget must be positive, got {budget}")
+    run_dir = settings.run_dir()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    identity = settings.identity()
+    final = run_dir / "model.zip"
+    resume_dir = run_dir / "resume"
+    meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=PROTOCOL_VERSION, agent="sac-cirl",
+                seed=settings.seed, budget=budget, curriculum=settings.curriculum, imitation=settings.imitation,
+                shaping=settings.shaping, hyper=hyper, curriculum_config=asdict(cur_config))
+    if final.exists():
+        done = read_sidecar(final)
+        check_identity(done, identity, f"checkpoint {final}")
+        if run_difference(done, meta) is not None and run_difference(done, meta, before_distill=True) is None \
+                and (resume_dir / "state.pkl").exists():
+            raise ValueError(f"checkpoint {final} was distilled with other distill_* settings than this run's: "
+                             f"delete {final.name} (and {sidecar_path(final).name}) to distil again from {resume_dir}, "
+                             f"without new environment steps, or use another --out")
+        check_same_run(done, meta, f"checkpoint {final}")
+        if done.get("steps_done", 0) >= budget:
+            log(f"{final} already trained for {done['steps_done']} steps: nothing to do")
+            return str(final)
+
+    curriculum = Curriculum(cur_config) if settings.curriculum else None
+    state = None
+    state_path = resume_dir / "state.pkl"
+    if state_path.exists():
+        with state_path.open("rb") as f:
+            state = pickle.load(f)
+        check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
+        check_same_run(state["meta"], meta, f"resume checkpoint {resume_dir}", before_distill=True)
+        if curriculum is not None:
+            curriculum.load_state_dict(state["curriculum"])
+    episode_index = state["episodes"] if state else 0
+    env = DummyVecEnv([lambda: make_env(settings, hyper, curriculum, episode_index)])
+    tb = logs.tensorboard_available()
+    if not tb:
+        log("tensorboard is not installed: logging CSV only (pip install tensorboard for TensorBoard events)")
+    sb3_logger = configure(str(run_dir / "sb3"), ["csv"] + (["tensorboard"] if tb else []))
+
+    if state:
+        model = CirlSAC.load(resume_dir / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(resume_dir / "replay.pkl")
+        restore_rng_state(state["rng"])
+        steps_done = int(model.num_timesteps)
+        log(f"resuming {run_dir} at step {steps_done}, episode {episode_index}")
+    else:
+        policy_kwargs = dict(features_extractor_class=SceneGraphExtractor,
+                             features_extractor_kwargs=dict(encoder=settings.encoder,
+                                                            encoder_options=settings.encoder_options),
+                             net_arch=policy_net_arch(hyper))
+        model = CirlSAC("MultiInputPolicy", env, learning_rate=float(hyper["learning_rate"]),
+                        buffer_size=int(hyper["buffer_size"]), learning_starts=int(hyper["learning_starts"]),
+                        batch_size=int(hyper["batch_size"]), tau=float(hyper["tau"]), gamma=float(hyper["gamma"]),
+                        train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
+                        ent_coef=hyper["ent_coef"], target_entropy=hyper["target_entropy"],
+                        replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
+                        seed=settings.seed, device="cpu", verbose=0)
+        steps_done = 0
+        logs.truncate_csv(run_dir / "episodes.csv", 0)
+    model.bc_weight = float(hyper["bc_weight"])
+    model.bc_q_filter = bool(hyper["bc_q_filter"])
+    model.expert_labels = str(hyper["expert_labels"])
+    model.bc_steps = int(hyper["bc_steps"])
+    model.bc_batch_size = int(hyper["bc_batch_size"])
+    model.set_logger(sb3_logger)
+    csv_path = run_dir / "episodes.csv"
+    logs.truncate_csv(csv_path, episode_index)
+    new_file = not csv_path.exists() or csv_path.stat().st_size == 0
+    csv_file = csv_path.open("a", newline="")
+    writer = csv.writer(csv_file)
+    if new_file:
+        writer.writerow(logs.CSV_COLUMNS)
+    every = int(hyper["checkpoint_every"])
+
+    def save_resume(model, episodes: int, **done) -> None:
+        resume_dir.mkdir(parents=True, exist_ok=True)
+        model.save(resume_dir / "model.zip")
+        model.save_replay_buffer(resume_dir / "replay.pkl")
+        payload = dict(meta=dict(meta, steps_done=int(model.num_timesteps), **done), episodes=episodes, rng=rng_state(),
+                       curriculum=curriculum.state_dict() if curriculum else None)
+        tmp = state_path.with_suffix(".tmp")
+        with tmp.open("wb") as f:
+            pickle.dump(payload, f)
+        tmp.replace(state_path)
+        csv_file.flush()
+        logs.plot_training(csv_path, run_dir, curriculum=cur_config)
+
+    class Progress(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.bar = tqdm(total=budget, initial=steps_done, unit="step", disable=not progress, dynamic_ncols=True,
+                            mininterval=0.5,
+                            desc=f"sac-cirl {identity['task']} seed {settings.seed}")
+            self.last_save = steps_done
+            self.episodes = episode_index
+            self.recent: list[bool] = []
+            self.t0, self.n0 = time.perf_counter(), steps_done
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            for info, done in zip(self.locals["infos"], self.locals["dones"]):
+                if not done or "episode_index" not in info:
+                    continue
+                writer.writerow([info["episode_index"], self.num_timesteps, info["episode_length"],
+                                 f"{info['level_R']:.4f}", f"{info['level_phi']:.4f}", int(info["demo"]),
+                                 int(info["success"]), int(info["collision"]), int(info["time_out"]),
+                                 f"{info['episode_return']:.3f}"])
+                self.episodes = info["episode_index"] + 1
+                if not info["demo"]:
+                    self.recent = (self.recent + [bool(info["success"])])[-30:]
+                sr = sum(self.recent) / max(len(self.recent), 1)
+                level = "" if curriculum is None else f" R {curriculum.distance:.2f} phi {math.degrees(curriculum.heading_error):.0f}"
+                self.bar.set_postfix_str(f"ep {self.episodes}{level} SR {sr:.2f}")
+                self.logger.record("train/success_rate", sr)
+                if curriculum is not None:
+                    self.logger.record("curriculum/R", curriculum.distance)
+                    self.logger.record("curriculum/phi", curriculum.heading_error)
+                if self.num_timesteps - self.last_save >= every:  # at an episode end: resume replays no half-episode
+                    save_resume(self.model, self.episodes)
+                    self.last_save = self.num_timesteps
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+            dt = time.perf_counter() - self.t0
+            self.steps_per_s = (self.num_timesteps - self.n0) / max(dt, 1e-9)
+
+    callback = Progress()
+    try:
+        if steps_done < budget:
+            model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
+                        progress_bar=False)
+            speed = round(callback.steps_per_s, 1)
+            # before distilling: an interrupted (or re-configured) distillation starts again from here
+            save_resume(model, callback.episodes, steps_per_s=speed)
+        else:  # trained already; only the distillation is left (or its settings changed)
+            callback.bar.close()
+            speed = state["meta"].get("steps_per_s")
+            log(f"{steps_done} environment steps done already: distilling only")
+        meta_final = dict(meta, steps_done=int(model.num_timesteps), episodes=callback.episodes,
+                          curriculum_state=curriculum.state_dict() if curriculum else None, steps_per_s=speed)
+        if int(hyper["distill_steps"]) > 0:
+            t0 = time.perf_counter()
+            fit = model.distill(
+                int(hyper["distill_steps"]), int(hyper["distill_batch_size"]), float(hyper["distill_learning_rate"]),
+                fresh=bool(hyper["distill_fresh"]), progress=progress,
+                net_arch=list(hyper["distill_net_arch"]) or None, standardize=bool(hyper["distill_standardize"]),
+                whiten=bool(hyper["distill_whiten"]))
+            meta_final["distill_loss"] = round(fit.loss, 4)
+            meta_final["distill_s"] = time.perf_counter() - t0  # unrounded: a short fit can take under a millisecond
+            meta_final["distill_inputs"] = fit.inputs  # what the first layer is fitted on (bench train's bare fit)
+            log(f"distilled the actor: {hyper['distill_steps']} steps in {meta_final['distill_s']:.0f} s, "
+                f"squared error {meta_final['distill_loss']:.3f}")
+        save_checkpoint(model, final, meta_final)
+    finally:
+        csv_file.close()
+        env.close()
+    logs.plot_training(csv_path, run_dir, curriculum=cur_config)
+    pace = f"{callback.steps_per_s:.0f} steps/s this session" if steps_done < budget else "no new step this session"
+    log(f"trained {model.num_timesteps} steps ({callback.episodes} episodes, {pace}): {final}")
+    return str(final)
