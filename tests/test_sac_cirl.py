@@ -834,3 +834,14 @@ def test_the_curriculum_default_is_the_baseline_files_and_the_flags_override_it(
         real(bad)
     with pytest.raises(SystemExit):  # both at once is refused by the parser
         build_parser().parse_args(["train", "--task", "pole", "--curriculum", "--no-curriculum"])
+
+
+def test_the_shipped_checkpoints_fit_todays_standard_and_load():
+    from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, shipped_checkpoint, shipped_seeds, standard_budget
+
+    # a change of baselines/sac-cirl.toml that the shipped checkpoints were not trained under makes the demo skip them
+    assert {task: shipped_seeds(task) for task in ("pole", "two-wall", "random-chairs")} == \
+        {"pole": [0, 1, 2], "two-wall": [0, 1, 2], "random-chairs": [0, 1, 2]}
+    path = shipped_checkpoint(TrainSettings(task="pole", seed=0), standard_budget("pole"))
+    model = CirlSAC.load(path, device="cpu")  # its pickles name the classes where they lived when it was written
+    assert model.replay_buffer_class is SceneGraphReplayBuffer and model.actor is not None
