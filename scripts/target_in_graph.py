@@ -44,14 +44,16 @@ def main() -> None:
         env = SceneGraphObservation(NavigationGymEnv(task=args.task, track="state", text_encoder=DEFAULT_TEXT_ENCODER),
                                     builder=builder)
         targets = np.array([t.position[:2] for t in env.unwrapped.spec_task.targets])
-        centres = {"target": [], "scene": []}
+        goal_dim = env.observation_space["command"].shape[0]
+        encoders = {"target": TargetNode(goal_dim, frame="map"), "scene": ScenePooling(goal_dim, frame="map")}
+        centres = {name: [] for name in encoders}
         labels = []
         for i in range(args.episodes):
             obs, info = env.reset(seed=1000 + i)
             nodes, mask = torch.tensor(obs["graph"])[None], torch.tensor(obs["graph_mask"])[None]
             goal = torch.tensor(obs["command"])[None]
-            for name, cls in (("target", TargetNode), ("scene", ScenePooling)):
-                row = cls(goal.shape[1], frame="map")(nodes, mask, goal, torch.zeros(1, 3))
+            for name, encoder in encoders.items():
+                row = encoder(nodes, mask, goal, torch.zeros(1, 3))
                 centres[name].append(row[0, 3:5].numpy())
             labels.append(info["target_index"])
         env.close()

@@ -58,7 +58,6 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     from sgbench.protocol import PROTOCOL_VERSION
 
     torch.set_num_threads(1)
-    Buffer = SceneGraphReplayBuffer
     hyper, cur_config = resolve_hyper(settings)
     budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task))
     if budget <= 0:
@@ -117,7 +116,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
                         batch_size=int(hyper["batch_size"]), tau=float(hyper["tau"]), gamma=float(hyper["gamma"]),
                         train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
                         ent_coef=hyper["ent_coef"], target_entropy=hyper["target_entropy"],
-                        replay_buffer_class=Buffer, policy_kwargs=policy_kwargs,
+                        replay_buffer_class=SceneGraphReplayBuffer, policy_kwargs=policy_kwargs,
                         seed=settings.seed, device="cpu", verbose=0)
         steps_done = 0
         logs.truncate_csv(run_dir / "episodes.csv", 0)
