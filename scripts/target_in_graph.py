@@ -43,7 +43,7 @@ def main() -> None:
     for builder in ("ground-truth", "noisy"):
         env = SceneGraphObservation(NavigationGymEnv(task=args.task, track="state", text_encoder=DEFAULT_TEXT_ENCODER),
                                     builder=builder)
-        targets = np.array([t.position[:2] for t in env.unwrapped.spec_task.targets])
+        targets = np.array([t.position[:2] for t in env.unwrapped.scene_spec.targets])
         goal_dim = env.observation_space["command"].shape[0]
         encoders = {"target": TargetNode(goal_dim, frame="map"), "scene": ScenePooling(goal_dim, frame="map")}
         centres = {name: [] for name in encoders}

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sgbench.sim.episode import StartPoseError, sample_start_pose
+from sgbench.sim.episode import DISTANCE_LEVELS, StartPoseError, sample_start_pose
 from sgbench.sim.robot import ROBOT_RADIUS
 from sgbench.sim.spec import TaskSpec
 from sgbench.sim.tasks import TASKS_DIR, get_task_spec
@@ -37,8 +37,6 @@ PROTOCOL_VERSION = "1"
 """Bumped whenever episode sets, success rules or metrics change: records of different
 versions are never compared."""
 
-DISTANCE_LEVELS = (1.0, 1.5, 2.0, 2.4, 2.7, 3.0)
-"""Start distances R (m) of the episode sets."""
 MIN_EPISODES = 300
 GENERATOR_SEEDS = {"pole": 20250301, "two-wall": 20250302, "random-chairs": 20250303}
 """The recorded seeds the shipped episode sets were generated from."""
@@ -173,3 +171,82 @@ def spl(success: bool, shortest: float, taken: float) -> float:
     if shortest <= 0:
         return 1.0
     return shortest / max(taken, shortest)
+
+
+# ---------------------------------------------------------------------------- subsets
+_GOLDEN = 0.6180339887498949
+
+
+def _stratified_order(episodes: list, limit: int | None = None) -> list:
+    """``episodes`` (the first ``limit`` of them) in an order whose every prefix is a
+    stratified sample of the set.
+
+    Greedy, one episode at a time, from the cell (start distance, layout, target, chair
+    configuration) that keeps these shares closest to the whole set's, in this order of
+    priority: the start distance; the layout within it; the layout overall; the (target,
+    chair configuration) pair overall and within the distance. Inside the cell, the episode
+    whose heading error (its quantile among the distance's episodes) is nearest to the next
+    point of a golden-ratio sequence, so headings spread over [0, pi] at every distance.
+    """
+    from collections import Counter, defaultdict
+
+    def dist(e):
+        return float(e.distance)
+
+    def layout(e):
+        value = getattr(e, "layout", None)
+        return -1 if value is None else int(value)
+
+    def pair(e):
+        return (e.target_index, -1 if e.chair_config is None else e.chair_config)
+
+    keys = {"d": lambda e: dist(e), "dl": lambda e: (dist(e), layout(e)), "l": layout,
+            "p": pair, "dp": lambda e: (dist(e), pair(e))}
+    size = {k: Counter(f(e) for e in episodes) for k, f in keys.items()}
+    quantile = {}
+    for d in size["d"]:
+        level = sorted((e for e in episodes if dist(e) == d), key=lambda e: (e.heading_error, e.id))
+        quantile.update({e.id: (i + 0.5) / len(level) for i, e in enumerate(level)})
+    cells: dict = defaultdict(list)
+    for e in episodes:
+        cells[(dist(e), layout(e), pair(e))].append(e)
+    taken = {k: Counter() for k in keys}
+    distances = sorted(size["d"])
+    order = []
+    for _ in range(len(episodes) if limit is None else min(limit, len(episodes))):
+        def share(cell):
+            e = cells[cell][0]
+            return tuple((taken[k][f(e)] + 1) / size[k][f(e)] for k, f in keys.items()) + (cell,)
+
+        cell = min((c for c in cells if cells[c]), key=share)
+        d = cell[0]
+        u = (distances.index(d) * _GOLDEN + taken["d"][d] * _GOLDEN) % 1.0
+        pick = min(cells[cell], key=lambda e: (abs(quantile[e.id] - u), e.id))
+        cells[cell].remove(pick)
+        for k, f in keys.items():
+            taken[k][f(pick)] += 1
+        order.append(pick)
+    return order
+
+
+def representative_subset(episodes, k: int) -> list:
+    """``k`` episodes of ``episodes`` that stand for the whole set: stratified over the start
+    distance, then the layout (where episodes have a ``layout``), then the (target, chair
+    configuration) pair, each in proportion to its share of the set, and spread over the
+    heading error (see :func:`_stratified_order`). Deterministic: the same ``k`` always gives the same episodes, and a smaller
+    ``k``'s episodes are among a larger one's (a run extended to more episodes keeps its
+    records). Returned in the set's order.
+
+    :raises ValueError: for ``k`` < 1 or more than the set holds.
+    """
+    episodes = list(episodes)
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
+        raise ValueError(f"--episodes must be a whole number, got {k!r}")
+    if k < 1:
+        raise ValueError(f"--episodes must be at least 1, got {k}; leave it out to run the whole set of "
+                         f"{len(episodes)} episodes")
+    if k > len(episodes):
+        raise ValueError(f"--episodes {k}: the episode set has only {len(episodes)} episodes; give at most "
+                         f"{len(episodes)}, or leave it out to run them all")
+    chosen = {e.id for e in _stratified_order(episodes, int(k))}
+    return [e for e in episodes if e.id in chosen]

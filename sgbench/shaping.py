@@ -59,7 +59,7 @@ class ProgressShaping(gym.Wrapper):
         from sgbench.planning import planner_for
 
         obs, info = self.env.reset(**kwargs)
-        self._planner = planner_for(self.env.unwrapped.spec_task, info.get("chair_config"), inflation=0.0,
+        self._planner = planner_for(self.env.unwrapped.scene_spec, info.get("chair_config"), inflation=0.0,
                                     wall_rings=0)
         self._target = int(info["target_index"])
         self._potential = self._potential_of(obs)

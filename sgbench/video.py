@@ -44,7 +44,7 @@ def record_videos(config, episodes, out_dir: Path, every: int = 2, seed: int | N
                     status = ("SUCCESS" if info["success"] else "COLLISION" if info["collision"]
                               else "TIME-OUT" if info["time_out"] else f"step {info['elapsed_steps']}")
                     rgb = env.unwrapped.sim.camera_rgb()
-                    frames.append(_frame(env.unwrapped.spec_task, rgb, info, obs["pose"], start, np.array(path),
+                    frames.append(_frame(env.unwrapped.scene_spec, rgb, info, obs["pose"], start, np.array(path),
                                          f"{episode.id} ({config.agent}): {status}"))
 
             runner.run(episode, on_step=on_step)

@@ -59,7 +59,7 @@ class OracleAgent:
 
     def _episode(self, info) -> None:
         """Take this episode's planner (cached per scene configuration) and target."""
-        spec = self.env.spec_task
+        spec = self.env.unwrapped.scene_spec
         planner = planner_for(spec, info.get("chair_config"), goal_margin=self.goal_margin, **self.planner_options)
         if planner is not self.planner:
             self._label_paths = {}

@@ -25,6 +25,9 @@ REWARD_DISTANCE_ONLY = -0.1
 REWARD_SUCCESS = 2.0
 REWARD_FAILURE = -5.0
 
+DISTANCE_LEVELS = (1.0, 1.5, 2.0, 2.4, 2.7, 3.0)
+"""Start distances R (m) of the protocol's episode sets (the paper reports 2.0, 2.4 and 3.0 m)."""
+
 START_MARGIN = 0.05
 """Extra clearance (metres) between the robot's footprint and anything at the start."""
 

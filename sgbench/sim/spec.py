@@ -165,8 +165,78 @@ class EpisodeSpec(_Strict):
     max_start_tries: Annotated[int, Field(gt=0)] = 2000
 
 
+class PlacementSpec(_Strict):
+    """How one object of the spec moves from layout to layout (protocol v2).
+
+    Every placed object's *front* is its local -x side. Rules:
+
+    - ``free``: anywhere in the room, its footprint at least ``margin`` metres off the
+      walls, yaw uniform over ``yaw`` (radians; the spec's yaw when omitted);
+    - ``against-wall``: its back (local +x side) against the wall that carries the colour
+      ``wall``, its length (local y) along the wall, at a uniform position along it;
+    - ``in-front-of``: in front of the object ``of``: ``distance`` metres ahead of its
+      centre along its front, ``lateral`` metres to the side (both uniform over the ranges).
+    """
+
+    id: str
+    rule: Literal["free", "against-wall", "in-front-of"]
+    wall: Colour | None = None
+    of: str | None = None
+    distance: Vec2 = [1.2, 1.8]
+    lateral: Vec2 = [-0.5, 0.5]
+    yaw: Vec2 | None = None
+    margin: Annotated[float, Field(ge=0)] = 0.0
+
+    @model_validator(mode="after")
+    def _rule_fields(self) -> "PlacementSpec":
+        if self.rule == "against-wall" and self.wall is None:
+            raise ValueError("rule 'against-wall' needs `wall` (the colour of the wall it stands against)")
+        if self.rule == "in-front-of" and self.of is None:
+            raise ValueError("rule 'in-front-of' needs `of` (the id of the object it stands in front of)")
+        return self
+
+
+class SpotsSpec(_Strict):
+    """Where the target may rest on its carrier: redrawn every layout (protocol v2).
+
+    ``x`` and ``y`` are ranges in the carrier's own frame (metres from its centre; -x is its
+    front); the spots of one carrier keep ``min_separation`` metres apart.
+    """
+
+    x: Vec2
+    y: Vec2
+    min_separation: Annotated[float, Field(ge=0)] = 0.6
+
+
+class ChairPlacement(_Strict):
+    """The chairs of a layout (protocol v2): ``count`` (inclusive range) chairs of the given
+    colours, each put where it blocks the most chair-free planner paths among candidates."""
+
+    count: Annotated[list[int], Field(min_length=2, max_length=2)] = [0, 3]
+    colors: list[Colour] = Field(min_length=1)
+    candidate_paths: Annotated[int, Field(gt=0)] = 24
+    candidate_spots: Annotated[int, Field(gt=0)] = 40
+
+
+class LayoutsSpec(_Strict):
+    """What varies between the layouts of a protocol-v2 task (see :mod:`sgbench.sim.layouts`)."""
+
+    seed: int = Field(description="salt of the layout generator: layout k is drawn from hash(task, seed, k)")
+    wall_colors: list[Colour] = Field(default_factory=list, description="colours drawn onto distinct walls")
+    place: list[PlacementSpec] = Field(default_factory=list)
+    spots: SpotsSpec | None = None
+    chairs: ChairPlacement | None = None
+    gap: Positive = Field(default=0.8, description="free gap (m) kept between placed footprints: the robot passes")
+    max_tries: Annotated[int, Field(gt=0)] = 2000
+
+
 class TaskSpec(_Strict):
-    """A whole navigation task."""
+    """A whole navigation task.
+
+    A spec with ``layouts`` is a protocol-v2 task: it describes what varies, and
+    :func:`sgbench.sim.layouts.make_layout` turns it and a layout id into a concrete spec
+    (no ``layouts``, ``layout`` set to the id). A spec with neither is one of v1's fixed scenes.
+    """
 
     name: str
     env_id: str = Field(description="Gymnasium id, e.g. sgbench/Pole-v0")
@@ -178,6 +248,8 @@ class TaskSpec(_Strict):
     chair: ChairModel = Field(default_factory=ChairModel)
     chair_configs: list[list[ChairSpec]] = Field(default_factory=list)
     episode: EpisodeSpec = Field(default_factory=EpisodeSpec)
+    layouts: LayoutsSpec | None = None
+    layout: int | None = Field(default=None, description="the layout id of a concrete protocol-v2 layout")
 
     @model_validator(mode="after")
     def _consistent(self) -> "TaskSpec":
@@ -185,6 +257,17 @@ class TaskSpec(_Strict):
         dupes = sorted({i for i in ids if ids.count(i) > 1})
         if dupes:
             raise ValueError(f"objects: duplicate ids {dupes}")
+        if self.layouts is not None:
+            for i, rule in enumerate(self.layouts.place):
+                if rule.id not in ids:
+                    raise _FieldError(("layouts", "place", i, "id"), f"no object with id {rule.id!r}; ids: {ids}")
+                if rule.of is not None and rule.of not in ids:
+                    raise _FieldError(("layouts", "place", i, "of"), f"no object with id {rule.of!r}; ids: {ids}")
+                if rule.wall is not None and rule.wall not in self.layouts.wall_colors:
+                    raise _FieldError(("layouts", "place", i, "wall"),
+                                      f"no wall carries {rule.wall!r}; layouts.wall_colors: {self.layouts.wall_colors}")
+            if len(self.layouts.wall_colors) > len(WALL_SIDES):
+                raise _FieldError(("layouts", "wall_colors"), f"at most {len(WALL_SIDES)} walls")
         w, d = self.room.size
         by_id = {o.id: o for o in self.objects}
         for i, obj in enumerate(self.objects):
@@ -225,10 +308,21 @@ class TaskSpec(_Strict):
     def num_chair_configs(self) -> int:
         return max(1, len(self.chair_configs))
 
+    @property
+    def has_layouts(self) -> bool:
+        """Whether this is a protocol-v2 task whose layouts vary."""
+        return self.layouts is not None
+
     @cached_property
     def content_hash(self) -> str:
-        """SHA-256 of the spec's content (not its formatting): 16 hex digits."""
-        blob = json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()
+        """SHA-256 of the spec's content (not its formatting): 16 hex digits.
+
+        ``layouts`` and ``layout`` count only when set, so v1's specs keep their hashes."""
+        data = self.model_dump(mode="json")
+        for key in ("layouts", "layout"):
+            if data.get(key) is None:
+                data.pop(key, None)
+        blob = json.dumps(data, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:16]
 
 

@@ -27,12 +27,28 @@ for _name, _text in BUILTIN_TASKS.items():
     TASKS.register(_name, TASKS_DIR / f"{_name}.toml", description=_text)
 
 
-def task_path(task: str | Path) -> Path:
-    """The spec file of a task name or path."""
+PROTOCOLS = (1, 2)
+"""Protocol 1: the paper's fixed scenes (``tasks/<name>.toml``); protocol 2: layouts that
+vary, with train / val / test splits (``tasks/v2/<name>.toml``)."""
+
+
+def task_path(task: str | Path, protocol: int = 1) -> Path:
+    """The spec file of a task name (in ``protocol``'s suite) or path (whatever its protocol)."""
     if isinstance(task, Path) or str(task).endswith(".toml"):
         return Path(task)
-    obj = TASKS.get(str(task))
-    return Path(obj)
+    protocol = check_protocol(protocol)
+    obj = Path(TASKS.get(str(task)))
+    return obj if protocol == 1 else obj.parent / "v2" / obj.name
+
+
+def check_protocol(protocol) -> int:
+    try:
+        value = int(protocol)
+    except (TypeError, ValueError):
+        value = None
+    if value not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; valid protocols: {', '.join(map(str, PROTOCOLS))}")
+    return value
 
 
 @lru_cache(maxsize=None)
@@ -40,8 +56,8 @@ def _load(path: Path, mtime: float) -> TaskSpec:
     return load_task_spec(path)
 
 
-def get_task_spec(task: str | Path) -> TaskSpec:
-    """Parse (once) and return the spec of a task name or ``.toml`` path."""
-    path = task_path(task).resolve()
+def get_task_spec(task: str | Path, protocol: int = 1) -> TaskSpec:
+    """Parse (once) and return the spec of a task name (in ``protocol``'s suite) or ``.toml`` path."""
+    path = task_path(task, protocol).resolve()
     mtime = path.stat().st_mtime if path.exists() else 0.0
     return _load(path, mtime)
