@@ -54,7 +54,7 @@ def _render(task: str, out: Path, seed: int, steps: int | None, camera_size: int
             n += 1
             if terminated or truncated:
                 break
-        fig = scene_figure(env.spec_task, obs["rgb"], target_index=info["target_index"],
+        fig = scene_figure(env.scene_spec, obs["rgb"], target_index=info["target_index"],
                            chair_config=info["chair_config"], pose=obs["pose"], start=(start.x, start.y, start.yaw),
                            path=path, command=info["command"], outcome=f"greedy agent: {_outcome_text(info)}")
         out.parent.mkdir(parents=True, exist_ok=True)

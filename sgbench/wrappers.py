@@ -44,7 +44,7 @@ class SceneGraphObservation(gym.Wrapper):
         self._graph_obs: dict[str, np.ndarray] = {}
 
     def _view(self, info: dict) -> SceneView:
-        return SceneView(self.env.unwrapped.spec_task, info["target_index"], info["chair_config"])
+        return SceneView(self.env.unwrapped.scene_spec, info["target_index"], info["chair_config"])
 
     def _attach(self, info: dict) -> None:
         graph = build_graph(self._view(info), self.builder, self.text_encoder, self.text_encoder_name,

@@ -178,7 +178,7 @@ class SceneRenderer:
             env = SceneGraphNavEnv(task=self._task_arg, obs_mode="rgb+depth+segmentation", camera_size=key[0],
                                    camera_fov=key[1], render_backend="cpu")
             self.timing.setdefault("make_s", time.perf_counter() - t0)
-            if env.spec.content_hash != self.spec.content_hash:
+            if env.task_spec.content_hash != self.spec.content_hash:
                 env.close()
                 raise RuntimeError(f"renderer for task {self.spec.name!r}: the environment built a different spec")
             self._envs[key] = env

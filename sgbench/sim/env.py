@@ -22,7 +22,8 @@ from mani_skill.utils.structs.types import SimConfig
 from sgbench.sim import episode as rules
 from sgbench.sim.objects import SceneObject, ground_truth_objects
 from sgbench.sim.robot import CAMERA_LINK, ROBOT_RADIUS, DiffDriveBase
-from sgbench.sim.scene import BuiltScene, build_scene, place_chairs
+from sgbench.sim.layouts import LAYOUT_SPLITS, check_split, make_layout
+from sgbench.sim.scene import BuiltScene, build_scene, place_chairs, place_layout
 from sgbench.sim.spec import TaskSpec
 from sgbench.sim.tasks import get_task_spec
 
@@ -39,12 +40,17 @@ class EpisodeConfig:
     target_index: int
     chair_config: int | None
     start: rules.StartPose
+    layout: int | None = None
+    """The layout id (protocol v2), ``None`` in v1's fixed scenes."""
 
     @property
     def options(self) -> dict:
         """The ``reset`` options that replay this episode exactly."""
-        return dict(target_index=self.target_index, chair_config=self.chair_config,
-                    start_pose=[self.start.x, self.start.y, self.start.yaw])
+        out = dict(target_index=self.target_index, chair_config=self.chair_config,
+                   start_pose=[self.start.x, self.start.y, self.start.yaw])
+        if self.layout is not None:
+            out["layout"] = self.layout
+        return out
 
 
 class SceneGraphNavEnv(BaseEnv):
@@ -64,6 +70,12 @@ class SceneGraphNavEnv(BaseEnv):
     ``reset(options=...)`` accepts ``target_index``, ``chair_config``,
     ``start_distance`` (R, m), ``heading_error`` (phi, rad) and ``start_pose``
     ([x, y, yaw] in the map frame), each overriding its random draw.
+
+    **Protocol v2** (``protocol=2``, or a spec with ``[layouts]``): every episode also
+    draws a layout id from the ``split``'s range (:data:`sgbench.sim.layouts.LAYOUT_SPLITS`;
+    training uses ``train``), or takes ``reset(options={"layout": k})``; the scene
+    (walls' colours, furniture, obstacles, bowl spots, chairs) becomes layout ``k``
+    (:attr:`scene_spec`) without rebuilding.
     """
 
     SUPPORTED_ROBOTS = [DiffDriveBase.uid]
@@ -71,8 +83,14 @@ class SceneGraphNavEnv(BaseEnv):
     agent: DiffDriveBase
 
     def __init__(self, *args, task: str = "pole", camera_size: int | list[int] = 64, camera_fov: float = 1.2,
-                 robot_uids: str = DiffDriveBase.uid, **kwargs):
-        self.spec: TaskSpec = get_task_spec(task)
+                 robot_uids: str = DiffDriveBase.uid, protocol: int = 1, split: str = "train", **kwargs):
+        self.task_spec: TaskSpec = get_task_spec(task, protocol)
+        """The task: v1's fixed scene, or a v2 task's description of what varies."""
+        self.split = check_split(split)
+        self.scene_spec: TaskSpec = self.task_spec
+        """The spec of this episode's scene: the task's own (v1) or its layout's (v2)."""
+        if self.task_spec.has_layouts:
+            self.scene_spec = make_layout(self.task_spec, LAYOUT_SPLITS[self.split][0])
         width, height = (camera_size, camera_size) if isinstance(camera_size, int) else camera_size
         self.camera_width, self.camera_height, self.camera_fov = int(width), int(height), float(camera_fov)
         self.episode: EpisodeConfig | None = None
@@ -99,7 +117,7 @@ class SceneGraphNavEnv(BaseEnv):
 
     @property
     def _default_human_render_camera_configs(self):
-        w, d = self.spec.room.size
+        w, d = self.task_spec.room.size
         pose = sapien_utils.look_at(eye=[w / 2, d / 2 - 0.01, 1.2 * max(w, d)], target=[w / 2, d / 2, 0.0])
         return [CameraConfig("overview", pose=pose, width=320, height=240, fov=0.9, near=0.1, far=50.0)]
 
@@ -107,7 +125,7 @@ class SceneGraphNavEnv(BaseEnv):
         super()._load_agent(options, sapien.Pose())
 
     def _load_scene(self, options: dict):
-        self.built: BuiltScene = build_scene(self.scene, self.spec)
+        self.built: BuiltScene = build_scene(self.scene, self.task_spec)
 
     def _after_reconfigure(self, options):
         self._base_body = self.agent.base_link._objs[0]
@@ -115,7 +133,18 @@ class SceneGraphNavEnv(BaseEnv):
 
     # ------------------------------------------------------------------ episodes
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
-        spec, rng = self.spec, self._episode_rng
+        rng = self._episode_rng
+        layout = None
+        if self.task_spec.has_layouts:  # v1 draws nothing here: its episode streams stay as they were
+            start_id, stop_id = LAYOUT_SPLITS[self.split]
+            layout = int(rng.randint(start_id, stop_id))
+            if options.get("layout") is not None:
+                layout = int(options["layout"])
+            self.scene_spec = make_layout(self.task_spec, layout)
+            place_layout(self.built, self.scene_spec)
+        elif options.get("layout") is not None:
+            raise ValueError(f"task {self.task_spec.name!r} has one fixed scene (protocol v1): it takes no layout option")
+        spec = self.scene_spec
         # always draw every quantity, in one order, so options never shift the stream
         target_index = int(rng.randint(len(spec.targets)))
         chair_config = int(rng.randint(len(spec.chair_configs))) if spec.chair_configs else None
@@ -149,7 +178,7 @@ class SceneGraphNavEnv(BaseEnv):
             place_chairs(self.built, spec.chair_configs[chair_config])
         self.agent.robot.set_qpos(torch.tensor([[start.x, start.y, start.yaw]], dtype=torch.float32))
         self.agent.robot.set_qvel(torch.zeros((1, 3)))
-        self.episode = EpisodeConfig(target_index, chair_config, start)
+        self.episode = EpisodeConfig(target_index, chair_config, start, layout)
         self.collided = False
         self._refresh_state()
 
@@ -161,11 +190,11 @@ class SceneGraphNavEnv(BaseEnv):
     @property
     def command(self) -> str:
         """The episode's text command."""
-        return self.spec.targets[self.episode.target_index].command
+        return self.scene_spec.targets[self.episode.target_index].command
 
     def ground_truth_objects(self) -> list[SceneObject]:
         """The objects of the current episode's scene (walls, furniture, chairs, target)."""
-        return ground_truth_objects(self.spec, self.episode.target_index, self.episode.chair_config)
+        return ground_truth_objects(self.scene_spec, self.episode.target_index, self.episode.chair_config)
 
     # ------------------------------------------------------------------ state
     def base_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -229,7 +258,7 @@ class SceneGraphNavEnv(BaseEnv):
 
     def outcome(self) -> dict[str, bool | float]:
         """The episode's state after the last step, as plain Python values."""
-        ep = self.spec.episode
+        ep = self.task_spec.episode
         within = rules.is_success(self.distance_error, self.angle_error, ep.success_distance,
                                   math.radians(ep.success_angle_deg))
         success = within and not self.collided

@@ -14,7 +14,7 @@ Observation tracks (a ``spaces.Dict``; every track keeps its parts separate):
 The observation is produced after the action has been applied: no one-step lag.
 ``info`` reports ``success``, ``collision``, ``time_out``, ``distance_error`` (m),
 ``angle_error`` (rad), ``elapsed_steps``, ``target_index``, ``chair_config`` and
-``command`` (the text) and ``episode_seed`` (what everything random in the episode,
+``command`` (the text), ``layout`` (protocol v2's layout id, else ``None``) and ``episode_seed`` (what everything random in the episode,
 graph noise included, is drawn from).
 """
 
@@ -46,13 +46,18 @@ class NavigationGymEnv(gym.Env):
     :param text_encoder_options: keyword options of that encoder.
     :param render_mode: ``None`` or ``"rgb_array"`` (a top-down SAPIEN view of the room).
     :param sim_options: extra keyword arguments for the ManiSkill environment.
+    :param protocol: ``1`` (the paper's fixed scenes) or ``2`` (layouts that vary; the
+        ids ``sgbench/*-v1``); a spec path decides by itself.
+    :param split: protocol 2: which layouts ``reset`` draws from (``train``, ``val``,
+        ``test``); training uses ``train`` only. ``reset(options={"layout": k})`` picks one.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 15}
 
     def __init__(self, task: str = "pole", track: str = "state", camera_size: int | tuple[int, int] = 64,
                  text_encoder: str = DEFAULT_TEXT_ENCODER, text_encoder_options: dict | None = None,
-                 render_mode: str | None = None, sim_options: dict | None = None):
+                 render_mode: str | None = None, sim_options: dict | None = None, protocol: int = 1,
+                 split: str = "train"):
         if track not in TRACKS:
             raise ValueError(f"unknown track {track!r}; valid tracks: {', '.join(TRACKS)}")
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -60,8 +65,9 @@ class NavigationGymEnv(gym.Env):
         self.track = track
         self.render_mode = render_mode
         self.sim = SceneGraphNavEnv(task=task, obs_mode=_MS_OBS_MODE[track], camera_size=camera_size,
-                                    render_mode="rgb_array" if render_mode else None, **(sim_options or {}))
-        self.spec_task = self.sim.spec
+                                    render_mode="rgb_array" if render_mode else None, protocol=protocol, split=split,
+                                    **(sim_options or {}))
+        self.spec_task = self.sim.task_spec
         self.text_encoder = make_text_encoder(text_encoder, **(text_encoder_options or {}))
         self.text_encoder_name = json.dumps({"name": text_encoder, "options": text_encoder_options or {}},
                                             sort_keys=True)
@@ -125,6 +131,13 @@ class NavigationGymEnv(gym.Env):
         return self.sim.command
 
     @property
+    def scene_spec(self):
+        """The spec of this episode's scene (:class:`~sgbench.sim.spec.TaskSpec`): the task's
+        own in protocol v1, its layout's in v2 (``info["layout"]``). Planners, graph
+        builders and maps read this one."""
+        return self.sim.scene_spec
+
+    @property
     def target_position(self) -> np.ndarray:
         """(x, y) of the target, map frame, metres: privileged, for scripted agents and maps."""
         return self.sim.target_position
@@ -150,5 +163,5 @@ class NavigationGymEnv(gym.Env):
             distance_error=float(out["distance_error"]), angle_error=float(out["angle_error"]),
             elapsed_steps=int(self.sim.elapsed_steps[0]), target_index=ep.target_index,
             chair_config=ep.chair_config, command=self.sim.command, episode_seed=self.episode_seed,
-            start_distance=ep.start.distance, start_heading_error=ep.start.heading_error,
+            start_distance=ep.start.distance, start_heading_error=ep.start.heading_error, layout=ep.layout,
         )
