@@ -41,7 +41,9 @@ CREATE TABLE IF NOT EXISTS runs (
     checkpoint TEXT,
     code_version TEXT NOT NULL,
     created_at REAL NOT NULL,
-    checkpoint_sha256 TEXT
+    checkpoint_sha256 TEXT,
+    plugins TEXT,
+    set_size INTEGER
 );
 CREATE TABLE IF NOT EXISTS episodes (
     run_id TEXT NOT NULL REFERENCES runs(run_id),
@@ -105,12 +107,17 @@ class RunInfo:
     protocol_version: str = PROTOCOL_VERSION
     checkpoint_sha256: str | None = None
     """The checkpoint file's content hash: records of two different files never share a run."""
+    plugins: dict = field(default_factory=dict)
+    """Third-party plugins' provenance (:func:`sgbench.plugins.provenance`): a run resumes only
+    with the same versions. Not part of the run id."""
+    set_size: int = 0
+    """How many episodes the whole episode set holds (a run of ``--episodes K`` records fewer)."""
 
     @property
     def config(self) -> dict:
         """The configuration without the seed: what 'the same method' means across seeds."""
         d = asdict(self)
-        for k in ("seed", "checkpoint", "code_version", "checkpoint_sha256"):
+        for k in ("seed", "checkpoint", "code_version", "checkpoint_sha256", "plugins", "set_size"):
             d.pop(k)
         return d
 
@@ -145,33 +152,114 @@ class EpisodeRecord:
     extra: dict = field(default_factory=dict, compare=False)
 
 
+def _plugin_change(old: dict | None, new: dict) -> str | None:
+    """How the plugins a run's records were made with differ from ``new``, in words; None if not."""
+    if old is None:
+        return None
+    for role in sorted(set(old) | set(new)):
+        if old.get(role) != new.get(role):
+            def say(p):
+                if not p:
+                    return "none"
+                return ", ".join(f"{k} {v}" for k, v in sorted(p.items()))
+            return f"{role} {say(old.get(role))}, but it is now {say(new.get(role))}"
+    return None
+
+
+def _create_atomically(path: Path) -> None:
+    """Make an empty record database at ``path`` unless one is there: built beside it under a
+    temporary name and renamed into place, so a kill at any moment leaves either no database
+    or a complete one (never a 0-byte file). A 0-byte file (left by older versions) is
+    replaced. Concurrent creators serialise on a lock of the folder."""
+    import fcntl
+    import os
+
+    if path.exists() and path.stat().st_size > 0:
+        return
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        if path.exists() and path.stat().st_size > 0:
+            return  # another process made it meanwhile
+        for stale in path.parent.glob(f".{path.name}.*.tmp"):  # a creator killed mid-way (we hold the lock)
+            stale.unlink(missing_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        try:
+            conn = sqlite3.connect(tmp)
+            try:
+                conn.execute("PRAGMA journal_mode=WAL")  # kept in the file
+                with conn:
+                    conn.executescript(SCHEMA)
+                    conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
+            finally:
+                conn.close()
+            with open(tmp, "rb") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+            os.fsync(fd)
+        finally:
+            tmp.unlink(missing_ok=True)
+    finally:
+        os.close(fd)
+
+
 class RecordStore:
     """The records of one output folder."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        exists = self.path.exists()
+        self.check(self.path)
+        _create_atomically(self.path)  # a kill at any moment leaves no database, or a whole one
         self.conn = sqlite3.connect(self.path, timeout=60.0)
-        if exists:
-            self._check_version()
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
         with self.conn:
             self.conn.executescript(SCHEMA)
             self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
             columns = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
-            if "checkpoint_sha256" not in columns:  # a database from before the checkpoint guard: its runs adopt
-                self.conn.execute("ALTER TABLE runs ADD COLUMN checkpoint_sha256 TEXT")  # their next checkpoint
+            for column, kind in (("checkpoint_sha256", "TEXT"), ("plugins", "TEXT"), ("set_size", "INTEGER")):
+                if column not in columns:  # a database from before these were kept: its runs adopt the next ones
+                    self.conn.execute(f"ALTER TABLE runs ADD COLUMN {column} {kind}")
+
+    @staticmethod
+    def check(path: str | Path) -> None:
+        """Refuse (:class:`ProtocolError`, before anything is written or trained) a database at
+        ``path`` that is not one of this protocol version's. Creates nothing; an absent or empty
+        (0-byte) file passes: it holds no records."""
+        path = Path(path)
+        if not path.exists() or (path.is_file() and path.stat().st_size == 0):
+            return
+        if not path.is_file():
+            raise ProtocolError(f"{path}: is not a file; use another --out folder. Nothing was written.")
+        try:
+            conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=rw", uri=True, timeout=60.0)
+        except sqlite3.Error as exc:
+            raise ProtocolError(f"{path}: cannot be opened ({exc}); use another --out folder. "
+                                f"Nothing was written.") from None
+        try:
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            if not tables:
+                return  # an empty database (made, never filled): adopted
+            if "meta" not in tables or "runs" not in tables:
+                raise sqlite3.DatabaseError(f"no table {'meta' if 'meta' not in tables else 'runs'}")
+            row = conn.execute("SELECT value FROM meta WHERE key='protocol_version'").fetchone()
+            runs = conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        except sqlite3.DatabaseError as exc:
+            raise ProtocolError(f"{path}: not a sgbench record database ({exc}); use another --out folder "
+                                f"or move the file away. Nothing was written.") from None
+        finally:
+            conn.close()
+        if row is None and runs:
+            raise ProtocolError(f"{path}: holds {runs} runs but no protocol version (its meta row is gone): its "
+                                f"records cannot be told apart from another version's. Use another --out folder; "
+                                f"nothing was written.")
+        if row is not None and row[0] != PROTOCOL_VERSION:
+            raise ProtocolError(f"{path}: records of protocol version {row[0]!r}; this sgbench writes version "
+                                f"{PROTOCOL_VERSION!r}. Use another --out folder; nothing was written.")
 
     def _check_version(self) -> None:
-        try:
-            row = self.conn.execute("SELECT value FROM meta WHERE key='protocol_version'").fetchone()
-        except sqlite3.DatabaseError as exc:
-            raise ProtocolError(f"{self.path}: not a sgbench record database ({exc})") from None
-        if row is not None and row[0] != PROTOCOL_VERSION:
-            raise ProtocolError(f"{self.path}: records of protocol version {row[0]!r}; this sgbench writes version "
-                                f"{PROTOCOL_VERSION!r}. Use another --out folder; nothing was written.")
+        self.check(self.path)
 
     def close(self) -> None:
         self.conn.close()
@@ -197,23 +285,47 @@ class RecordStore:
             values[k] = json.dumps(values[k], sort_keys=True)
         cols = ", ".join(values)
         marks = ", ".join(f":{k}" for k in values)
+        values["plugins"] = json.dumps(values["plugins"], sort_keys=True)
         with self.conn:  # one transaction: a concurrent evaluate of the same run inserts it once
             self.conn.execute(f"INSERT OR IGNORE INTO runs ({cols}) VALUES ({marks})", values)
-            old_path, old_hash = self.conn.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE run_id=?",
-                                                   (run.run_id,)).fetchone()
+            old_path, old_hash, old_plugins = self.conn.execute(
+                "SELECT checkpoint, checkpoint_sha256, plugins FROM runs WHERE run_id=?", (run.run_id,)).fetchone()
             n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
-            if old_hash is not None and old_hash != run.checkpoint_sha256 and n > 0:
-                raise ProtocolError(
-                    f"{self.path}: run {run.run_id} has {n} episode records of checkpoint {old_path} "
-                    f"(sha256 {old_hash[:12]}), but this checkpoint {run.checkpoint} is another file "
-                    f"(sha256 {(run.checkpoint_sha256 or 'none')[:12]}): its episodes would mix two agents. "
-                    f"Use another --out folder; nothing was written.")
-            if n == 0:  # no episode yet: the run is this checkpoint's
-                self.conn.execute("UPDATE runs SET checkpoint=?, checkpoint_sha256=? WHERE run_id=?",
-                                  (run.checkpoint, run.checkpoint_sha256, run.run_id))
+            self._refuse_mixing(run, old_path, old_hash, old_plugins, n)
+            if n == 0:  # no episode yet: the run is this checkpoint's and these plugins'
+                self.conn.execute("UPDATE runs SET checkpoint=?, checkpoint_sha256=?, plugins=? WHERE run_id=?",
+                                  (run.checkpoint, run.checkpoint_sha256, values["plugins"], run.run_id))
             elif old_hash is None and run.checkpoint_sha256 is not None:
                 self.conn.execute("UPDATE runs SET checkpoint_sha256=? WHERE run_id=?",
                                   (run.checkpoint_sha256, run.run_id))
+            if n > 0 and old_plugins is None:  # recorded before plugins were kept: adopts these
+                self.conn.execute("UPDATE runs SET plugins=? WHERE run_id=?", (values["plugins"], run.run_id))
+            self.conn.execute("UPDATE runs SET set_size=? WHERE run_id=? AND (set_size IS NULL OR set_size=0)",
+                              (run.set_size, run.run_id))
+
+    def _refuse_mixing(self, run: RunInfo, old_path, old_hash, old_plugins, n: int) -> None:
+        if n == 0:
+            return
+        changed = _plugin_change(json.loads(old_plugins) if old_plugins else None, run.plugins)
+        if changed:
+            raise ProtocolError(
+                f"{self.path}: run {run.run_id} has {n} episode records made with {changed}: its episodes "
+                f"would mix two versions of the plugin. Use another --out folder (or restore the plugin); "
+                f"nothing was written.")
+        if old_hash is not None and old_hash != run.checkpoint_sha256:
+            raise ProtocolError(
+                f"{self.path}: run {run.run_id} has {n} episode records of checkpoint {old_path} "
+                f"(sha256 {old_hash[:12]}), but this checkpoint {run.checkpoint} is another file "
+                f"(sha256 {(run.checkpoint_sha256 or 'none')[:12]}): its episodes would mix two agents. "
+                f"Use another --out folder; nothing was written.")
+
+    def check_run(self, run: RunInfo) -> None:
+        """What :meth:`ensure_run` would refuse, without writing anything."""
+        row = self.conn.execute("SELECT checkpoint, checkpoint_sha256, plugins FROM runs WHERE run_id=?",
+                                (run.run_id,)).fetchone()
+        if row is not None:
+            n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
+            self._refuse_mixing(run, *row, n)
 
     def done_episode_ids(self, run_id: str) -> set[str]:
         return {r[0] for r in self.conn.execute("SELECT episode_id FROM episodes WHERE run_id=?", (run_id,))}

@@ -14,8 +14,10 @@ Unknown names fail with the list of valid ones.
 from __future__ import annotations
 
 import importlib
-import json
 import inspect
+import json
+import os
+import sys
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 from typing import Any, Callable, Generic, TypeVar
@@ -47,15 +49,35 @@ def _first_line(obj: Any) -> str:
     return doc.strip().splitlines()[0] if doc.strip() else ""
 
 
+def _import_module(module_name: str):
+    """Import ``module_name`` as ``python -m`` would: the working directory comes first when the
+    module is not found elsewhere (a user's ``my_encoders.py`` needs no PYTHONPATH)."""
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        cwd = os.getcwd()
+        top = module_name.split(".")[0]
+        if exc.name not in (top, module_name) or cwd in sys.path or "" in sys.path:
+            raise
+        sys.path.insert(0, cwd)  # what `python -m` does; spawned workers inherit it
+        importlib.invalidate_caches()
+        return importlib.import_module(module_name)
+
+
 def load_object(path: str) -> Any:
-    """Import ``module:attr`` (attr may be dotted)."""
+    """Import ``module:attr`` (attr may be dotted); the module is looked up as ``python -m`` would,
+    the working directory included."""
     module_name, _, attr = path.partition(":")
     if not module_name or not attr:
         raise RegistryError(f"{path!r} is not of the form 'module:attr'")
     try:
-        obj = importlib.import_module(module_name)
+        obj = _import_module(module_name)
     except ImportError as exc:
-        raise RegistryError(f"cannot import module {module_name!r} for {path!r}: {exc}") from exc
+        raise RegistryError(f"cannot import module {module_name!r} for {path!r}: {exc} (looked in the working "
+                            f"directory and sys.path)") from exc
+    except Exception as exc:  # the module itself is broken: say which and how
+        raise RegistryError(f"module {module_name!r} (for {path!r}) failed to import: "
+                            f"{type(exc).__name__}: {exc}") from exc
     for part in attr.split("."):
         try:
             obj = getattr(obj, part)
@@ -75,6 +97,8 @@ class Registry(Generic[T]):
         self.kind = kind
         self.group = group
         self._entries: dict[str, Entry[T]] = {}
+        self._broken: dict[str, str] = {}
+        """Installed plugins whose entry point failed to load: name -> what went wrong (and what to do)."""
         self._entry_points_loaded = group is None
 
     def register(self, name: str, obj: T | None = None, *, description: str | None = None,
@@ -92,19 +116,31 @@ class Registry(Generic[T]):
         return add if obj is None else add(obj)
 
     def _load_entry_points(self) -> None:
+        """Load the group's entry points. A broken one (misspelled, failing to import) is kept
+        aside with its error: only a command that asks for it fails, never the others."""
         if self._entry_points_loaded:
             return
         self._entry_points_loaded = True
         for ep in entry_points(group=self.group):
-            if ep.name in self._entries:
+            if ep.name in self._entries or ep.name in self._broken:
                 continue
+            dist = getattr(ep, "dist", None)
+            dist_name = dist.name if dist else None
             try:
                 obj = ep.load()
             except Exception as exc:  # a broken plugin must not hide the others
-                raise RegistryError(f"{self.kind} plugin {ep.name!r} ({ep.value}, entry point group "
-                                    f"{self.group!r}) failed to load: {exc}") from exc
-            dist = getattr(ep, "dist", None)
-            self.register(ep.name, obj, source=f"entry point {dist.name if dist else ep.value}")
+                self._broken[ep.name] = (
+                    f"{self.kind} plugin {ep.name!r} (entry point {ep.name} = {ep.value!r} in group {self.group!r}"
+                    f"{f' of the package {dist_name!r}' if dist_name else ''}) failed to load: "
+                    f"{type(exc).__name__}: {exc}; fix that entry point"
+                    f"{f' or uninstall {dist_name!r}' if dist_name else ''}")
+                continue
+            self.register(ep.name, obj, source=f"entry point {dist_name or ep.value}")
+
+    def broken(self) -> dict[str, str]:
+        """Installed plugins that failed to load: name -> the error (``sgbench list`` shows them)."""
+        self._load_entry_points()
+        return dict(self._broken)
 
     def names(self) -> list[str]:
         self._load_entry_points()
@@ -123,6 +159,8 @@ class Registry(Generic[T]):
         try:
             return self._entries[name]
         except KeyError:
+            if name in self._broken:
+                raise RegistryError(self._broken[name]) from None
             valid = ", ".join(self.names()) or "(none)"
             raise RegistryError(f"unknown {self.kind} {name!r}; valid {self.kind}s: {valid} "
                                 f"(or a 'module:attr' path)") from None

@@ -78,7 +78,7 @@ def test_leaderboard_refuses_one_run_id_from_two_checkpoint_files(tmp_path):
 def test_runs_recorded_before_the_checkpoint_hash_adopt_their_next_checkpoint(tmp_path):
     db = tmp_path / "records.sqlite"
     conn = sqlite3.connect(db)  # a database of the schema before the hash column
-    conn.executescript(SCHEMA.replace(",\n    checkpoint_sha256 TEXT", ""))
+    conn.executescript(SCHEMA.replace(",\n    checkpoint_sha256 TEXT,\n    plugins TEXT,\n    set_size INTEGER", ""))
     conn.execute("INSERT INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
     conn.commit()
     assert "checkpoint_sha256" not in {c[1] for c in conn.execute("PRAGMA table_info(runs)")}
@@ -87,7 +87,8 @@ def test_runs_recorded_before_the_checkpoint_hash_adopt_their_next_checkpoint(tm
     r = run(agent="sac-cirl", checkpoint=model)
     values = dict(r.__dict__, run_id=r.run_id, config_hash=r.config_hash, created_at=0.0,
                   builder_options="{}", encoder_options="{}", agent_options="{}")
-    values.pop("checkpoint_sha256")
+    for key in ("checkpoint_sha256", "plugins", "set_size"):  # columns added since
+        values.pop(key)
     conn.execute(f"INSERT INTO runs ({', '.join(values)}) VALUES ({', '.join(':' + k for k in values)})", values)
     episode = dict(rec(0, True).__dict__, run_id=r.run_id, recorded_at=0.0)
     episode.pop("extra")
