@@ -206,11 +206,15 @@ def _registry(kind: str):
 
 
 def _cmd_list(args) -> int:
-    entries = _registry(args.kind).entries()
-    width = max([len(e.name) for e in entries] + [4])
+    registry = _registry(args.kind)
+    entries = registry.entries()
+    broken = registry.broken()
+    width = max([len(e.name) for e in entries] + [len(n) for n in broken] + [4])
     for e in entries:
         source = "" if e.source == "builtin" else f"  [{e.source}]"
         print(f"{e.name.ljust(width)}  {e.description}{source}")
+    for name, error in sorted(broken.items()):
+        print(f"{name.ljust(width)}  BROKEN: {error}")
     return 0
 
 
@@ -324,7 +328,7 @@ def _eval_config(args):
         encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         agent_options=parse_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
-        backend=args.backend, video=args.video, retrain=args.retrain)
+        backend=args.backend, video=args.video, retrain=args.retrain, hyper=parse_options(args.hyper))
 
 
 def _cmd_evaluate(args) -> int:
@@ -407,7 +411,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--seeds", default="0,1,2", help="episode seeds for stochastic builders")
     p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
-    p.add_argument("--out", default="leaderboard", help="folder for graph-quality.csv/.md ('' to skip)")
+    p.add_argument("--out", default="out/graph-quality",
+                   help="folder for graph-quality.csv/.md ('' to skip; the committed table: --out leaderboard)")
     p.set_defaults(func=_cmd_graph_quality)
 
     p = sub.add_parser("episodes", help="(re)generate a task's frozen episode set from its recorded seed")
@@ -431,7 +436,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
     p.add_argument("--checkpoint", default=None, help="test this trained agent instead of training one")
     p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--episodes", type=int, default=None, help="only the first K episodes of the set")
+    p.add_argument("--episodes", type=int, default=None, metavar="K",
+                   help="a representative subset of K episodes (stratified over distances and layouts; the same K "
+                        "always the same episodes)")
+    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                   help="(trainable agents) override a training hyper-parameter, e.g. distill_steps=500")
     p.add_argument("--out", default="runs/eval")
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
@@ -487,7 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agents", nargs="+", default=["oracle", "random", "sac-cirl"],
                    help="agents to evaluate; sac-cirl runs its shipped scene-encoder checkpoints (all seeds)")
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--episodes", type=int, default=None, help="only the first K episodes of the set")
+    p.add_argument("--episodes", type=int, default=None, metavar="K",
+                   help="a representative subset of K episodes of the set")
     p.add_argument("--out", default="out/demo")
     p.add_argument("--picture", action="store_true", help="also render the task with a scripted episode")
     p.add_argument("--quiet", action="store_true")
@@ -521,11 +531,19 @@ def main(argv: list[str] | None = None) -> int:
     from sgbench.protocol import ProtocolError
     from sgbench.sim.spec import TaskSpecError
 
+    from sgbench.errors import environment_error_message
+
     try:
         return args.func(args)
     except (RegistryError, PluginError, TaskSpecError, StartPoseError, ProtocolError, ValueError,
             FileNotFoundError) as exc:
         print(f"sgbench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a full disk, a folder it may not write, a broken database: one line, no traceback
+        message = environment_error_message(exc)
+        if message is None:
+            raise
+        print(f"sgbench {args.command}: error: {message}", file=sys.stderr)
         return 2
 
 

@@ -18,7 +18,8 @@ from typing import Callable
 
 import numpy as np
 
-from sgbench.protocol import Episode, load_episode_set, spl
+from sgbench.protocol import Episode, load_episode_set, representative_subset, spl
+from sgbench.plugins import run_plugins
 from sgbench.records import EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256
 from sgbench.text import DEFAULT_TEXT_ENCODER
 
@@ -48,6 +49,9 @@ class EvalConfig:
     video: int = 0
     retrain: bool = False
     """Train a trainable agent even where ``baselines/checkpoints/`` ships a checkpoint for it."""
+    hyper: dict = field(default_factory=dict)
+    """Training hyper-parameters of a trainable agent (``--hyper KEY=VALUE``, e.g. ``distill_steps=500``
+    for a small smoke run); its records name every one that differs from the standard."""
 
 
 def code_version() -> str:
@@ -79,7 +83,11 @@ def check_config(config: EvalConfig):
     from sgbench.sim.tasks import get_task_spec
     from sgbench.text import make_text_encoder
 
-    get_task_spec(config.task)
+    _check_task_name(config.task, get_task_spec(config.task))
+    if config.episodes is not None and (isinstance(config.episodes, bool) or not isinstance(config.episodes, int)
+                                        or config.episodes < 1):
+        raise ValueError(f"--episodes must be a whole number of at least 1, got {config.episodes!r}; leave it out "
+                         f"to run the whole episode set")
     if config.track not in TRACKS:
         raise ValueError(f"unknown track {config.track!r}; valid tracks: {', '.join(TRACKS)}")
     if config.backend not in BACKENDS:
@@ -90,6 +98,8 @@ def check_config(config: EvalConfig):
     text = make_text_encoder(config.text_encoder)
     make_builder(config.builder, **config.builder_options)
     make_encoder(config.encoder, text.dim, **config.encoder_options)
+    check_agent_options(agent_cls, config)
+    check_out_folder(config.out)
     if config.checkpoint is not None:
         if not getattr(agent_cls, "trainable", False):
             raise ValueError(f"agent {config.agent!r} is not trainable: it takes no --checkpoint")
@@ -98,6 +108,68 @@ def check_config(config: EvalConfig):
                              f"so give no --seeds (got {','.join(map(str, config.seeds))})")
         agent_cls.check_checkpoint(config.checkpoint, config)
     return agent_cls
+
+
+def _check_task_name(task: str, spec) -> None:
+    """A spec file under a built-in task's name must be that task: else its records would pass for
+    the built-in task's (and be played on its episode set)."""
+    from sgbench.sim.tasks import TASKS, get_task_spec, task_path
+
+    if not str(task).endswith(".toml") or spec.name not in TASKS:
+        return
+    builtin = get_task_spec(spec.name)
+    if task_path(task).resolve() != task_path(spec.name).resolve() and builtin.content_hash != spec.content_hash:
+        raise ValueError(f"{task}: names the built-in task {spec.name!r} (name = \"{spec.name}\") but its content "
+                         f"differs (spec hash {spec.content_hash}, {spec.name!r} has {builtin.content_hash}): its "
+                         f"records would pass for {spec.name!r}'s. Give it a name of its own and make its episode "
+                         f"set with `sgbench episodes --task {task}`")
+
+
+def check_agent_options(agent_cls, config: EvalConfig) -> None:
+    """Refuse ``--agent-opt`` keys the agent does not take and ``--hyper`` for agents that do not
+    train, before anything is written. An agent may check its own (``check_options(config)``)."""
+    import inspect
+
+    name = config.agent
+    if config.hyper and not getattr(agent_cls, "trainable", False):
+        raise ValueError(f"agent {name!r} is not trainable: it takes no --hyper")
+    if config.hyper and config.checkpoint is not None:
+        raise ValueError(f"--hyper sets how {name!r} trains, but --checkpoint {config.checkpoint} is trained "
+                         f"already: give one or the other")
+    if hasattr(agent_cls, "check_options"):
+        agent_cls.check_options(config)
+        return
+    try:
+        params = inspect.signature(agent_cls).parameters
+    except (TypeError, ValueError):
+        return
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    reserved = {"env", "seed", "checkpoint", "encoder", "encoder_options"}
+    valid = [k for k, p in params.items() if k not in reserved and k != "self"
+             and p.kind in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)]
+    unknown = sorted(set(config.agent_options) - set(valid))
+    if unknown:
+        raise ValueError(f"agent {name!r}: unknown --agent-opt {', '.join(unknown)}; its options: "
+                         f"{', '.join(valid) or '(none)'}")
+
+
+def check_out_folder(out: str | Path) -> None:
+    """``--out`` must be a folder this process can write (made if missing); checked without creating it."""
+    import os
+
+    path = Path(out)
+    probe = path
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        where = "is a file" if probe == path else f"cannot be made: {probe} is a file"
+        raise ValueError(f"--out {out}: {where}, not a folder; give a folder (it is made if missing)")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        where = "is not writable" if probe == path else f"cannot be made: {probe} is not writable"
+        raise ValueError(f"--out {out}: {where} (read-only or no permission); give a folder you can write to")
 
 
 def standard_budget(task: str, agent: str) -> int:
@@ -109,7 +181,7 @@ def standard_budget(task: str, agent: str) -> int:
 
 
 def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_hash: str,
-             checkpoint: str | None) -> RunInfo:
+             checkpoint: str | None, set_size: int = 0) -> RunInfo:
     """The run a record belongs to. A trained agent's checkpoint decides its seed, budget and
     settings (``checkpoint_run``: the training seed, the steps it trained, the settings that
     differ from the standard ones, kept with ``agent_options``), so that two checkpoints of
@@ -130,7 +202,8 @@ def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_has
         encoder=config.encoder if uses_graph else "-", encoder_options=config.encoder_options if uses_graph else {},
         text_encoder=config.text_encoder, agent=config.agent, agent_options=agent_options, seed=seed,
         budget=budget, standard_budget=std, checkpoint=checkpoint, code_version=code_version(),
-        checkpoint_sha256=None if checkpoint is None else checkpoint_sha256(checkpoint))
+        checkpoint_sha256=None if checkpoint is None else checkpoint_sha256(checkpoint),
+        plugins=run_plugins(config, uses_graph), set_size=int(set_size))
 
 
 # ---------------------------------------------------------------------------- episodes
@@ -193,6 +266,8 @@ class EpisodeRunner:
 
 
 _RUNNER: EpisodeRunner | None = None
+_USER_ERRORS = (ValueError, KeyError, FileNotFoundError)
+"""What a runner's construction raises for a user's mistake (a bad checkpoint, option or name): shown as is."""
 
 
 def _worker_init(config: EvalConfig, seed: int, checkpoint: str | None) -> None:
@@ -200,59 +275,132 @@ def _worker_init(config: EvalConfig, seed: int, checkpoint: str | None) -> None:
 
     torch.set_num_threads(1)
     global _RUNNER
-    _RUNNER = EpisodeRunner(config, seed, checkpoint)
+    try:
+        _RUNNER = EpisodeRunner(config, seed, checkpoint)
+    except _USER_ERRORS:
+        raise
+    except Exception as exc:  # the agent's (or a plugin's) own failure: say whose
+        from sgbench.registry import PluginError
+
+        raise PluginError(f"agent {config.agent!r} failed to start: {type(exc).__name__}: {exc}") from exc
 
 
 def _worker_run(episode: Episode) -> EpisodeRecord:
-    return _RUNNER.run(episode)
+    from sgbench.registry import PluginError
+
+    try:
+        return _RUNNER.run(episode)
+    except PluginError as exc:
+        raise PluginError(f"{exc} (in episode {episode.id})") from exc
+    except Exception as exc:
+        raise PluginError(f"episode {episode.id} failed: {type(exc).__name__}: {exc}") from exc
 
 
-def _iter_local(config, seed, checkpoint, todo):
-    if config.workers == 1:
-        _worker_init(config, seed, checkpoint)
-        try:
+class _LocalRunners:
+    """The runners of one run: in this process (``workers == 1``) or a :class:`WorkerPool`.
+    Built before any record is written: a runner that fails to start ends the command."""
+
+    def __init__(self, config: EvalConfig, seed: int, checkpoint: str | None):
+        from sgbench.workers import WorkerPool
+
+        self.pool = None
+        if config.workers == 1:
+            _worker_init(config, seed, checkpoint)
+        else:
+            self.pool = WorkerPool(config.workers, _worker_init, (config, seed, checkpoint), _worker_run,
+                                   what=f"agent {config.agent!r}")
+
+    def imap(self, todo):
+        if self.pool is None:
             for ep in todo:
                 yield _worker_run(ep)
-        finally:
+        else:
+            yield from self.pool.imap_unordered(todo)
+
+    def close(self, failed: bool = False) -> None:
+        global _RUNNER
+        if self.pool is not None:
+            self.pool.close(force=failed)
+        elif _RUNNER is not None:
             _RUNNER.close()
-        return
-    import multiprocessing as mp
-
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(config.workers, initializer=_worker_init, initargs=(config, seed, checkpoint)) as pool:
-        yield from pool.imap_unordered(_worker_run, todo, chunksize=1)
+            _RUNNER = None
 
 
-def _iter_ray(config, seed, checkpoint, todo):
+class _RayRunners:
+    """Ray actors, one per worker, each checked to have started before any record is written."""
+
+    def __init__(self, config: EvalConfig, seed: int, checkpoint: str | None):
+        try:
+            import ray
+        except ImportError:
+            raise ValueError("--backend ray needs Ray: pip install 'sgbench[ray]'") from None
+        if not ray.is_initialized():
+            ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
+        from sgbench.workers import WorkerError
+
+        @ray.remote(num_cpus=1, max_restarts=0)
+        class RayRunner:
+            def __init__(self):
+                _worker_init(config, seed, checkpoint)
+
+            def ready(self):
+                return True
+
+            def run(self, episodes):
+                return [_worker_run(ep) for ep in episodes]
+
+        self.ray, self.workers = ray, config.workers
+        self.actors = [RayRunner.remote() for _ in range(config.workers)]
+        try:
+            ray.get([a.ready.remote() for a in self.actors])
+        except Exception as exc:
+            self.close()
+            cause = getattr(exc, "cause", None) or exc
+            raise WorkerError(f"a Ray worker failed to start: {cause}") from None
+
+    def imap(self, todo):
+        shards = [todo[i::self.workers * 4] for i in range(self.workers * 4)]
+        pending = {self.actors[i % len(self.actors)].run.remote(s): i for i, s in enumerate(shards) if s}
+        while pending:
+            done, _ = self.ray.wait(list(pending), num_returns=1)
+            pending.pop(done[0])
+            yield from self.ray.get(done[0])
+
+    def close(self, failed: bool = False) -> None:
+        for a in self.actors:
+            self.ray.kill(a)
+
+
+def _train(agent_cls, config: EvalConfig, seed: int, budget: int, out_dir: Path, progress: bool) -> str:
+    """``agent_cls.train``, quiet when ``progress`` is off (where the agent takes ``progress``)."""
+    import inspect
+
+    kwargs = dict(seed=seed, budget=budget, out_dir=out_dir)
     try:
-        import ray
-    except ImportError:
-        raise ValueError("--backend ray needs Ray: pip install 'sgbench[ray]'") from None
-    if not ray.is_initialized():
-        ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
+        if "progress" in inspect.signature(agent_cls.train).parameters:
+            kwargs["progress"] = progress
+    except (TypeError, ValueError):
+        pass
+    return agent_cls.train(config, **kwargs)
 
-    @ray.remote(num_cpus=1)
-    class RayRunner:
-        def __init__(self):
-            _worker_init(config, seed, checkpoint)
 
-        def run(self, episodes):
-            return [_worker_run(ep) for ep in episodes]
-
-    actors = [RayRunner.remote() for _ in range(config.workers)]
-    shards = [todo[i::config.workers * 4] for i in range(config.workers * 4)]
-    pending = {actors[i % len(actors)].run.remote(s): i for i, s in enumerate(shards) if s}
-    while pending:
-        done, _ = ray.wait(list(pending), num_returns=1)
-        pending.pop(done[0])
-        yield from ray.get(done[0])
-    for a in actors:
-        ray.kill(a)
+def _done_ids(path: Path, run: RunInfo) -> set[str]:
+    """The run's recorded episodes, read without creating the database; refuses (as
+    :meth:`RecordStore.ensure_run` would) a run whose records would mix with these."""
+    if not path.exists() or path.stat().st_size == 0:
+        return set()
+    with RecordStore(path) as store:
+        store.check_run(run)
+        return store.done_episode_ids(run.run_id)
 
 
 # ---------------------------------------------------------------------------- the job
 def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], None] = print):
-    """Run the protocol; returns the per-episode records of this evaluation as a DataFrame."""
+    """Run the protocol; returns the per-episode records of this evaluation as a DataFrame.
+
+    Everything that can be refused is refused before anything is written: names, options,
+    the output folder and database, then (per seed, after training) the runners, which all
+    start before the run's first record."""
     from tqdm import tqdm
 
     from sgbench.sim.tasks import get_task_spec
@@ -260,9 +408,12 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
     agent_cls = check_config(config)
     spec = get_task_spec(config.task)
     episode_set = load_episode_set(spec.name)
-    episodes = list(episode_set.episodes[: config.episodes] if config.episodes else episode_set.episodes)
+    episodes = list(representative_subset(episode_set.episodes, config.episodes) if config.episodes is not None
+                    else episode_set.episodes)
     out = Path(config.out)
-    store = RecordStore(out / "records.sqlite")  # raises before writing on a foreign protocol version
+    db = out / "records.sqlite"
+    RecordStore.check(db)  # a foreign or broken database is refused before any training
+    store = None
     run_ids = []
     try:
         for seed in config.seeds:
@@ -270,25 +421,36 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
             if checkpoint is None and getattr(agent_cls, "trainable", False):
                 budget = config.budget if config.budget is not None else standard_budget(spec.name, config.agent)
                 log(f"{config.agent} on {spec.name}, seed {seed}: a checkpoint of {budget} training steps")
-                checkpoint = agent_cls.train(config, seed=seed, budget=budget, out_dir=out / "checkpoints")
-            run = run_info(config, seed, episode_set.content_hash, spec.content_hash, checkpoint)
+                checkpoint = _train(agent_cls, config, seed, budget, out / "checkpoints", progress)
+            run = run_info(config, seed, episode_set.content_hash, spec.content_hash, checkpoint,
+                           set_size=len(episode_set))
             seed = run.seed  # a checkpoint's own training seed
-            store.ensure_run(run)
-            run_ids.append(run.run_id)
-            done = store.done_episode_ids(run.run_id)
+            done = _done_ids(db, run) if store is None else (store.check_run(run) or store.done_episode_ids(run.run_id))
             todo = [ep for ep in episodes if ep.id not in done]
-            frame = store.episodes_frame([run.run_id])
-            successes, finished = int(frame["success"].sum()), len(frame)
-            bar = tqdm(total=len(episodes), initial=len(done), desc=f"{spec.name} {config.agent} seed {seed}",
-                       unit="ep", disable=not progress, dynamic_ncols=True, mininterval=0.5)
-            iterator = _iter_ray if config.backend == "ray" else _iter_local
-            for record in iterator(config, seed, checkpoint, todo):
-                if store.add(run.run_id, record):
-                    finished += 1
-                    successes += int(record.success)
-                bar.update(1)
-                bar.set_postfix_str(f"SR {successes / max(finished, 1):.3f}")
-            bar.close()
+            runners = None
+            if todo:  # every runner starts (or the command ends with its error) before a record is written
+                runners = (_RayRunners if config.backend == "ray" else _LocalRunners)(config, seed, checkpoint)
+            failed = True
+            try:
+                if store is None:
+                    store = RecordStore(db)
+                store.ensure_run(run)
+                run_ids.append(run.run_id)
+                frame = store.episodes_frame([run.run_id])
+                successes, finished = int(frame["success"].sum()), len(frame)
+                bar = tqdm(total=len(episodes), initial=len(done), desc=f"{spec.name} {config.agent} seed {seed}",
+                           unit="ep", disable=not progress, dynamic_ncols=True, mininterval=0.5)
+                for record in (runners.imap(todo) if runners else ()):
+                    if store.add(run.run_id, record):
+                        finished += 1
+                        successes += int(record.success)
+                    bar.update(1)
+                    bar.set_postfix_str(f"SR {successes / max(finished, 1):.3f}")
+                bar.close()
+                failed = False
+            finally:
+                if runners is not None:
+                    runners.close(failed=failed)
         if config.video:
             from sgbench.video import record_videos
 
@@ -296,7 +458,8 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
                 log(f"wrote {path}")
         return store.episodes_frame(run_ids)
     finally:
-        store.close()
+        if store is not None:
+            store.close()
 
 
 def summarize(frame, levels=None):

@@ -339,8 +339,15 @@ class RecordStore:
             values[k] = int(values[k])
         cols = ", ".join(values)
         marks = ", ".join(f":{k}" for k in values)
-        with self.conn:
-            cur = self.conn.execute(f"INSERT OR IGNORE INTO episodes ({cols}) VALUES ({marks})", values)
+        try:
+            with self.conn:
+                cur = self.conn.execute(f"INSERT OR IGNORE INTO episodes ({cols}) VALUES ({marks})", values)
+        except sqlite3.OperationalError as exc:  # a full disk: say where (the records before it are committed)
+            if getattr(exc, "sqlite_errorcode", None) == sqlite3.SQLITE_FULL or "disk is full" in str(exc):
+                import errno
+
+                raise OSError(errno.ENOSPC, "No space left on device", str(self.path)) from exc
+            raise
         return cur.rowcount == 1
 
     def episodes_frame(self, run_ids: list[str] | None = None):

@@ -31,7 +31,6 @@ def _describe(exc: BaseException) -> tuple[str, str]:
 
 
 def _worker_main(index: int, init: Callable, init_args: tuple, run: Callable, tasks, results, parent: int) -> None:
-    results.cancel_join_thread()  # never hang at exit on a parent that stopped reading
     try:
         init(*init_args)
     except BaseException as exc:  # noqa: BLE001 -- reported to the parent, which decides
@@ -42,7 +41,8 @@ def _worker_main(index: int, init: Callable, init_args: tuple, run: Callable, ta
         try:
             item = tasks.get(timeout=1.0)
         except queue.Empty:
-            if os.getppid() != parent:  # orphaned: the parent was killed
+            if os.getppid() != parent:  # orphaned: the parent was killed; nobody reads the results
+                results.cancel_join_thread()
                 return
             continue
         if item is None:
@@ -85,15 +85,20 @@ class WorkerPool:
             raise
 
     def _next(self, when: str):
-        """The next message; a worker that died without one raises :class:`WorkerError`."""
+        """The next message; a worker that ended without one raises :class:`WorkerError`."""
         while True:
             try:
                 return self.results.get(timeout=0.5)
             except queue.Empty:
-                for i, p in enumerate(self.procs):
-                    if p.exitcode is not None and p.exitcode != 0:
-                        raise WorkerError(f"worker {i + 1} of {self.n} ({self.what}) died {when} with exit code "
-                                          f"{p.exitcode}" + (" (killed: out of memory?)" if p.exitcode == -9 else ""))
+                pass
+            dead = [(i, p.exitcode) for i, p in enumerate(self.procs) if p.exitcode is not None]
+            if dead:  # its last words may still be on the way
+                try:
+                    return self.results.get(timeout=2.0)
+                except queue.Empty:
+                    i, code = dead[0]
+                    raise WorkerError(f"worker {i + 1} of {self.n} ({self.what}) died {when} with exit code {code}"
+                                      + (" (killed: out of memory?)" if code == -9 else "")) from None
 
     def _raise(self, index: int, payload: tuple[str, str], what: str):
         kind, text = payload

@@ -15,16 +15,28 @@ def _settings(config, seed: int, budget: int | None, out_dir):
     from sgbench.training.config import TrainSettings
 
     options = dict(config.agent_options or {})
-    unknown = set(options) - set(TRAIN_OPTIONS)
-    if unknown:
-        raise ValueError(f"sac-cirl: unknown agent options {sorted(unknown)}; valid: {list(TRAIN_OPTIONS)}")
+    _check_train_options(options)
     return TrainSettings(task=config.task, builder=config.builder, builder_options=dict(config.builder_options),
                          encoder=config.encoder, encoder_options=dict(config.encoder_options),
                          text_encoder=config.text_encoder, track=config.track, seed=int(seed), budget=budget,
                          out=str(out_dir),
                          curriculum=None if options.get("curriculum") is None else bool(options["curriculum"]),
                          imitation=bool(options.get("imitation", True)),
-                         imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)))
+                         imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)),
+                         hyper=dict(getattr(config, "hyper", None) or {}))
+
+
+def _check_train_options(options: dict) -> None:
+    unknown = sorted(set(options) - set(TRAIN_OPTIONS))
+    if not unknown:
+        return
+    from sgbench.training.config import load_baseline
+
+    hyper = [k for k in unknown if k in load_baseline()["hyper"]]
+    hint = (f"; {', '.join(hyper)} {'is a' if len(hyper) == 1 else 'are'} training hyper-parameter"
+            f"{'' if len(hyper) == 1 else 's'}: pass --hyper {hyper[0]}=VALUE") if hyper else ""
+    raise ValueError(f"sac-cirl: unknown --agent-opt {', '.join(unknown)}; its options: {', '.join(TRAIN_OPTIONS)}"
+                     f"{hint}")
 
 
 @register_agent("sac-cirl")
@@ -58,16 +70,18 @@ class SacCirlAgent:
 
         if checkpoint is None:
             raise ValueError("sac-cirl needs a checkpoint (train one with `sgbench train`)")
-        unknown = set(train_options) - set(TRAIN_OPTIONS)
-        if unknown:
-            raise ValueError(f"sac-cirl: unknown agent options {sorted(unknown)}")
+        _check_train_options(train_options)
         meta = read_sidecar(checkpoint)
         if meta.get("encoder") != encoder or meta.get("encoder_options", {}) != dict(encoder_options or {}):
             raise ValueError(f"checkpoint {checkpoint} was trained for encoder {meta.get('encoder')!r} "
                              f"{meta.get('encoder_options')}, not {encoder!r} {encoder_options or {}}")
         self.meta = meta
         self.action_map = str(dict(HYPER_ADDED, **meta.get("hyper", {}))["action_map"])
-        self.model = CirlSAC.load(checkpoint, device="cpu")
+        try:
+            self.model = CirlSAC.load(checkpoint, device="cpu")
+        except Exception as exc:  # a truncated or corrupt file
+            raise ValueError(f"checkpoint {checkpoint} cannot be loaded ({type(exc).__name__}: {exc}): a truncated or "
+                             f"corrupt file; train it again (--retrain) or give another --checkpoint") from None
         want, got = self.model.observation_space, env.observation_space
         for key, space in want.spaces.items():
             if key not in got.spaces or got[key].shape != space.shape:
@@ -81,7 +95,14 @@ class SacCirlAgent:
         return standard_budget(task)
 
     @classmethod
-    def train(cls, config, seed: int, budget: int, out_dir) -> str:
+    def check_options(cls, config) -> None:
+        """``--agent-opt`` and ``--hyper`` checked before anything is written or trained."""
+        from sgbench.training.config import resolve_hyper
+
+        resolve_hyper(_settings(config, 0, None, "."))
+
+    @classmethod
+    def train(cls, config, seed: int, budget: int, out_dir, progress: bool = True) -> str:
         """The shipped checkpoint of ``baselines/checkpoints/`` for this configuration, seed and
         budget if there is one (unless ``config.retrain``), else a new (or resumed) training run."""
         from sgbench.training.checkpoints import shipped_checkpoint
@@ -92,7 +113,7 @@ class SacCirlAgent:
         if shipped is not None:
             print(f"using the shipped checkpoint {shipped} (pass --retrain to train anew)")
             return str(shipped)
-        return run_training(settings)
+        return run_training(settings, progress=progress)
 
     @classmethod
     def checkpoint_run(cls, path) -> tuple[int, int, dict]:
@@ -121,7 +142,17 @@ class SacCirlAgent:
     def check_checkpoint(cls, path, config) -> None:
         from sgbench.training.checkpoints import check_identity, read_sidecar
 
+        import zipfile
+
         meta = read_sidecar(path)
+        try:
+            with zipfile.ZipFile(path) as archive:
+                bad = archive.testzip()
+        except (zipfile.BadZipFile, OSError) as exc:
+            bad = f"{type(exc).__name__}: {exc}"
+        if bad is not None:
+            raise ValueError(f"checkpoint {path} is truncated or corrupt ({bad}); train it again (--retrain) or "
+                             f"give another --checkpoint")
         check_identity(meta, _settings(config, 0, None, ".").identity(), f"checkpoint {path}")
 
     def reset(self, obs, info) -> None:

@@ -61,8 +61,26 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
         self._memo = [(inputs, versions, value)] + self._memo[:1]
         return value
 
+    def _checked(self, value: torch.Tensor, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The encoder's output on real graphs, checked as on the dummy batch (cheaply: one
+        reduction per batch); a :class:`PluginError` naming the encoder otherwise."""
+        from sgbench.registry import PluginError
+
+        batch = observations["graph"].shape[0]
+        where = f"graph encoder {self.encoder_name!r}"
+        if not isinstance(value, torch.Tensor) or tuple(value.shape) != (batch, self.graph_encoder.output_dim):
+            got = tuple(value.shape) if isinstance(value, torch.Tensor) else type(value).__name__
+            raise PluginError(f"{where}: returned {got} on a real graph batch, expected "
+                              f"{(batch, self.graph_encoder.output_dim)} (batch, output_dim)")
+        if not bool(torch.isfinite(value).all()):
+            nodes = int(observations["graph_mask"].sum(dim=1).max()) if batch else 0
+            raise PluginError(f"{where}: output has NaN/inf values on a real graph ({nodes} nodes, padded to "
+                              f"{observations['graph'].shape[1]}); the dummy-batch check passed, so it fails only "
+                              f"on real inputs: fix its forward()")
+        return value
+
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        graph = self._encode(observations)
+        graph = self._checked(self._encode(observations), observations)
         pose = observations["pose"]
         pose = torch.cat([pose[:, :2], torch.cos(pose[:, 2:3]), torch.sin(pose[:, 2:3])], dim=1)
         return torch.cat([observations["velocity"], pose, observations["command"], graph], dim=1)

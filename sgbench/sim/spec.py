@@ -40,7 +40,7 @@ class TaskSpecError(ValueError):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # nan/inf fail at their field
 
 
 def _check_colour(value: str) -> str:
@@ -210,12 +210,27 @@ class SpotsSpec(_Strict):
 
 class ChairPlacement(_Strict):
     """The chairs of a layout (protocol v2): ``count`` (inclusive range) chairs of the given
-    colours, each put where it blocks the most chair-free planner paths among candidates."""
+    colours, each put where it blocks the most chair-free planner paths among candidates:
+    ``candidate_paths`` paths from starts 2.0-3.0 m from a random target, ``candidate_spots``
+    spots on them ``before_goal`` metres (along the path) before the goal region."""
 
     count: Annotated[list[int], Field(min_length=2, max_length=2)] = [0, 3]
+    count_weights: list[Annotated[float, Field(ge=0)]] | None = Field(
+        default=None, description="relative weight of each count in the range; uniform when omitted")
     colors: list[Colour] = Field(min_length=1)
-    candidate_paths: Annotated[int, Field(gt=0)] = 24
-    candidate_spots: Annotated[int, Field(gt=0)] = 40
+    candidate_paths: Annotated[int, Field(gt=0)] = 64
+    candidate_spots: Annotated[int, Field(gt=0)] = 160
+    before_goal: Vec2 = [0.0, 0.6]
+
+
+    @model_validator(mode="after")
+    def _weights(self) -> "ChairPlacement":
+        if not 0 <= self.count[0] <= self.count[1]:
+            raise ValueError("count must be [low, high] with 0 <= low <= high")
+        n = self.count[1] - self.count[0] + 1
+        if self.count_weights is not None and (len(self.count_weights) != n or sum(self.count_weights) <= 0):
+            raise ValueError(f"count_weights needs {n} weights (one per count in {self.count}) with a positive sum")
+        return self
 
 
 class LayoutsSpec(_Strict):
@@ -353,6 +368,11 @@ def load_task_spec(path: str | Path) -> TaskSpec:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise TaskSpecError(f"{path}: no such task spec file") from None
+    except UnicodeDecodeError as exc:
+        raise TaskSpecError(f"{path}: not a text (UTF-8) TOML file ({exc.reason} at byte {exc.start}); "
+                            f"give a task spec .toml") from None
+    except IsADirectoryError:
+        raise TaskSpecError(f"{path}: is a folder, not a task spec file") from None
     except tomllib.TOMLDecodeError as exc:
         raise TaskSpecError(f"{path}: not valid TOML: {exc}") from None
     try:

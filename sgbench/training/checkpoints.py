@@ -55,7 +55,15 @@ def read_sidecar(checkpoint: str | Path) -> dict:
         raise FileNotFoundError(f"checkpoint {checkpoint} does not exist")
     if not path.exists():
         raise ValueError(f"checkpoint {checkpoint} has no sidecar {path.name}: not a sac-cirl checkpoint")
-    return json.loads(path.read_text())
+    try:
+        meta = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: the sidecar of checkpoint {checkpoint} is not valid JSON ({exc}): a truncated or "
+                         f"edited file; restore it, train again (--retrain) or give another --checkpoint") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: the sidecar of checkpoint {checkpoint} is not a JSON object; restore it or "
+                         f"train again (--retrain)")
+    return meta
 
 
 def check_identity(meta: dict, expected: dict, where: str) -> None:

@@ -101,7 +101,18 @@ class TrainSettings:
         from sgbench.sim.tasks import get_task_spec
 
         name = f"{get_task_spec(self.task).name}-{self.builder}-{self.encoder}-{self.track}-seed{self.seed}"
-        return Path(self.out) / name
+        return Path(self.out) / safe_name(name)
+
+
+def safe_name(name: str) -> str:
+    """``name`` as a portable file or folder name: every character but letters, digits, ``.``, ``_``
+    and ``-`` becomes ``_``, and 8 hex digits of the original's hash keep two names apart
+    (``pole-my_mod:Enc-...`` -> ``pole-my_mod_Enc-...-3f2a9c1d``); names without such characters stay."""
+    import hashlib
+    import re
+
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", name)
+    return safe if safe == name else f"{safe}-{hashlib.sha256(name.encode()).hexdigest()[:8]}"
 
 
 def standard_budget(task: str) -> int:

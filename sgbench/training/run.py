@@ -47,7 +47,47 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
 
 
 def run_training(settings: TrainSettings, progress: bool = True, log=print) -> str:
-    """Train (or resume, or return the finished checkpoint of) one run; returns the final ``model.zip``."""
+    """Train (or resume, or return the finished checkpoint of) one run; returns the final ``model.zip``.
+
+    A run that fails before its first checkpoint leaves no run folder behind (nothing a rerun
+    would take for progress); a plugin's failure names the step and episode."""
+    import torch
+
+    torch.set_num_threads(1)
+    hyper, cur_config = resolve_hyper(settings)
+    budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task))
+    if budget <= 0:
+        raise ValueError(f"budget must be positive, got {budget}")
+    run_dir = settings.run_dir()
+    made = [d for d in (run_dir, *run_dir.parents) if not d.exists()]  # a run that dies before its first
+    run_dir.mkdir(parents=True, exist_ok=True)                         # checkpoint leaves no folder behind
+    try:
+        return _run_training(settings, progress, log, hyper, cur_config, budget, run_dir)
+    except BaseException:
+        if made and not (run_dir / "resume" / "state.pkl").exists() and not (run_dir / "model.zip").exists():
+            import shutil
+
+            shutil.rmtree(run_dir, ignore_errors=True)
+            for folder in made[1:]:  # the (now empty) folders made for it
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
+        raise
+
+
+def _plugins(settings: TrainSettings) -> dict:
+    from sgbench.builders import BUILDERS
+    from sgbench.encoders import ENCODERS
+    from sgbench.plugins import provenance
+    from sgbench.text import TEXT_ENCODERS
+
+    roles = (("builder", BUILDERS, settings.builder), ("encoder", ENCODERS, settings.encoder),
+             ("text_encoder", TEXT_ENCODERS, settings.text_encoder))
+    return {role: info for role, registry, name in roles if (info := provenance(registry.entry(name)))}
+
+
+def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, budget, run_dir) -> str:
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
@@ -56,20 +96,17 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
 
     from sgbench.encoders.extractor import SceneGraphExtractor
     from sgbench.protocol import PROTOCOL_VERSION
+    from sgbench.registry import PluginError
 
-    torch.set_num_threads(1)
-    hyper, cur_config = resolve_hyper(settings)
-    budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task))
-    if budget <= 0:
-        raise ValueError(f"budget must be positive, got {budget}")
-    run_dir = settings.run_dir()
-    run_dir.mkdir(parents=True, exist_ok=True)
     identity = settings.identity()
     final = run_dir / "model.zip"
     resume_dir = run_dir / "resume"
     meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=PROTOCOL_VERSION, agent="sac-cirl",
                 seed=settings.seed, budget=budget, curriculum=settings.curriculum, imitation=settings.imitation,
                 shaping=settings.shaping, hyper=hyper, curriculum_config=asdict(cur_config))
+    plugins = _plugins(settings)
+    if plugins:  # third-party plugins: a run resumes only with the same versions
+        meta["plugins"] = plugins
     if final.exists():
         done = read_sidecar(final)
         check_identity(done, identity, f"checkpoint {final}")
@@ -91,6 +128,10 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
             state = pickle.load(f)
         check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
         check_same_run(state["meta"], meta, f"resume checkpoint {resume_dir}", before_distill=True)
+        if state["meta"].get("plugins", {}) != plugins:
+            raise ValueError(f"resume checkpoint {resume_dir} was trained with plugins {state['meta'].get('plugins', {})}, "
+                             f"this run has {plugins}: a changed plugin cannot continue its training; delete "
+                             f"{run_dir} to start again, or use another --out")
         if curriculum is not None:
             curriculum.load_state_dict(state["curriculum"])
     episode_index = state["episodes"] if state else 0
@@ -191,8 +232,13 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     callback = Progress()
     try:
         if steps_done < budget:
-            model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
-                        progress_bar=False)
+            try:
+                model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
+                            progress_bar=False)
+            except PluginError as exc:
+                callback.bar.close()
+                raise PluginError(f"{exc} (while training {run_dir.name}: step {model.num_timesteps}, episode "
+                                  f"{callback.episodes})") from exc
             speed = round(callback.steps_per_s, 1)
             # before distilling: an interrupted (or re-configured) distillation starts again from here
             save_resume(model, callback.episodes, steps_per_s=speed)
