@@ -2,7 +2,8 @@
 
 One table per (protocol version, track, task): rows are agent x builder x encoder
 configurations, columns SR at 2.0 / 2.4 / 3.0 m (the paper's columns), SR overall with its
-95% Wilson interval (pooled over the seeds' episodes), the spread of SR over seeds, SPL,
+95% Wilson interval (pooled over the seeds' episodes), its seed-aware 95% interval, the IQM over
+seeds and, for graph encoders, P(> none) (``sgbench.stats``), the spread of SR over seeds, SPL,
 collision and time-out rates, the number of seeds and the training budget. Rows whose
 budget differs from the task's standard budget are marked. Versions and tracks are never
 mixed in one table. Everything is written atomically (temporary file, then rename).
@@ -18,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from sgbench.protocol import ProtocolError, wilson_interval
+from sgbench.stats import STATS_EXPLANATION, has_splits, seed_aware_columns, split_labels, split_rank
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
 
@@ -92,9 +94,15 @@ def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.Dat
     if frame.empty:
         return tables
     for (version, track, task), g in frame.groupby(["protocol_version", "track", "task"]):
-        rows = [_row(c) for _, c in g.groupby("config_hash")]
+        # one row per (split, configuration): val and test never pool, rank or compare (v1: no split)
+        table = pd.DataFrame([dict(_row(c), split=split, config_hash=config)
+                              for (split, config), c in g.groupby([split_labels(g), "config_hash"])])
+        table = table.join(seed_aware_columns(g, table)).assign(_split=lambda t: split_rank(t["split"]))
+        if not has_splits(g):
+            table = table.drop(columns="split")  # v1 tables stay without the column
         tables[(str(version), str(track), str(task))] = (
-            pd.DataFrame(rows).sort_values(["SR", "SPL"], ascending=False).reset_index(drop=True))
+            table.sort_values(["_split", "SR", "SPL"], ascending=[True, False, False], kind="stable")
+            .drop(columns="_split").reset_index(drop=True))
     return tables
 
 
@@ -147,15 +155,29 @@ def _fmt(v, pct=True):
     return f"{100 * v:.1f}" if pct else f"{v:.3f}"
 
 
+def _seed_aware_cells(r) -> list[str]:
+    """``[lo, hi]`` (§: one seed, episodes only), IQM, ``P [lo, hi]`` (empty without a ``none`` row)."""
+    if "SR_seed_lo" not in r:
+        return ["", "", ""]
+    one_seed = " §" if str(r["seed_aware_basis"]).startswith("episodes only") else ""
+    p = r["P_gt_none"]
+    return [f"[{_fmt(r['SR_seed_lo'])}, {_fmt(r['SR_seed_hi'])}]{one_seed}", _fmt(r["IQM"]),
+            "" if p != p else f"{p:.2f} [{r['P_gt_none_lo']:.2f}, {r['P_gt_none_hi']:.2f}]"]
+
+
 def markdown_table(table: pd.DataFrame) -> str:
-    header = ["agent", "builder", "encoder", "SR@2.0", "SR@2.4", "SR@3.0", "SR (95% CI)", "seed std",
+    header = ["agent", "builder", "encoder", "SR@2.0", "SR@2.4", "SR@3.0", "SR (95% CI)", "SR [seed-aware 95%]",
+              "IQM", "P(> none)", "seed std",
               "SPL", "collisions", "time-outs", "seeds", "budget"]
+    if "split" in table:  # protocol v2: the episode set (val / test) of each row
+        header.insert(3, "split")
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for _, r in table.iterrows():
         budget = f"{r['budget']:,}" + (" †" if r["nonstandard_budget"] else "")
         lines.append("| " + " | ".join([
-            r["agent"], r["builder"], r["encoder"], _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
-            f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", _fmt(r["SR_seed_std"]),
+            r["agent"], r["builder"], r["encoder"], *([r["split"]] if "split" in table else []),
+            _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
+            f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", *_seed_aware_cells(r), _fmt(r["SR_seed_std"]),
             _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]), str(r["seeds"]), budget]) + " |")
     return "\n".join(lines)
 
@@ -217,6 +239,7 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
              "SR@R is the success rate of the episodes starting R m from the target (the paper's columns); "
              "the 95% interval is Wilson's, pooled over the seeds' episodes; 'seed std' is the spread of SR "
              "over training seeds; † marks a training budget other than the task's standard one.\n")
+    intro += f"\n{STATS_EXPLANATION}\n"
     readme = out / "README.md"
     extra = out / "NOTES.md"
     notes = f"\n{extra.read_text()}" if extra.exists() else ""
