@@ -34,8 +34,17 @@ from sgbench.sim.spec import TaskSpec
 from sgbench.sim.tasks import TASKS_DIR, get_task_spec
 
 PROTOCOL_VERSION = "1"
-"""Bumped whenever episode sets, success rules or metrics change: records of different
-versions are never compared."""
+"""The paper's fixed scenes. Bumped whenever episode sets, success rules or metrics change:
+records of different versions are never compared."""
+PROTOCOL_V2 = "2"
+"""Layouts that vary (:mod:`sgbench.sim.layouts`), train / val / test splits on disjoint layouts."""
+PROTOCOL_VERSIONS = (PROTOCOL_VERSION, PROTOCOL_V2)
+EVAL_SPLITS = ("val", "test")
+"""The splits with frozen episode sets; ``train`` layouts are for training only."""
+V2_LAYOUTS = {"val": 40, "test": 50}
+"""Layouts per frozen v2 set: the first ids of the split's range, one episode per distance level each
+(val 240 episodes on 40 layouts, test 300 on 50)."""
+GENERATOR_SEEDS_V2 = {"pole": 20261216, "two-wall": 20261217, "random-chairs": 20261218}
 
 MIN_EPISODES = 300
 GENERATOR_SEEDS = {"pole": 20250301, "two-wall": 20250302, "random-chairs": 20250303}
@@ -60,10 +69,15 @@ class Episode:
     distance: float
     heading_error: float
     start_pose: tuple[float, float, float]
+    layout: int | None = None
+    """Protocol v2: the layout id (:func:`sgbench.sim.layouts.make_layout`); ``None`` in v1."""
 
     @property
     def reset_options(self) -> dict:
-        return dict(target_index=self.target_index, chair_config=self.chair_config, start_pose=list(self.start_pose))
+        out = dict(target_index=self.target_index, chair_config=self.chair_config, start_pose=list(self.start_pose))
+        if self.layout is not None:
+            out["layout"] = self.layout
+        return out
 
 
 @dataclass(frozen=True)
@@ -74,6 +88,8 @@ class EpisodeSet:
     generator_seed: int
     distance_levels: tuple[float, ...]
     episodes: tuple[Episode, ...]
+    split: str | None = None
+    """Protocol v2: ``val`` or ``test``; ``None`` in v1."""
 
     def __len__(self) -> int:
         return len(self.episodes)
@@ -84,14 +100,42 @@ class EpisodeSet:
 
 
 def _dumps(episode_set: EpisodeSet) -> str:
+    """The set as JSON; v2's fields (``split``, ``layout``) only where set, so v1's sets keep their bytes and hashes."""
     data = asdict(episode_set)
-    data["episodes"] = [asdict(e) for e in episode_set.episodes]
+    data["episodes"] = [{k: v for k, v in asdict(e).items() if not (k == "layout" and v is None)}
+                        for e in episode_set.episodes]
+    if data["split"] is None:
+        data.pop("split")
     return json.dumps(data, indent=1, sort_keys=True)
 
 
+def check_split(protocol: str, split: str | None) -> str | None:
+    """The split of an episode set: ``None`` for v1, ``val``/``test`` (default ``test``) for v2."""
+    if protocol == PROTOCOL_VERSION:
+        if split not in (None, "test"):
+            raise ProtocolError(f"protocol 1 has one episode set per task (the paper's scenes): no split {split!r}; "
+                                f"splits are protocol 2's (--protocol 2 --split val|test)")
+        return None
+    split = "test" if split is None else split
+    if split not in EVAL_SPLITS:
+        raise ProtocolError(f"unknown split {split!r} for evaluation; valid: {', '.join(EVAL_SPLITS)} "
+                            f"(train layouts are for training only)")
+    return split
+
+
 def generate_episode_set(task: str, seed: int | None = None, levels=DISTANCE_LEVELS,
-                         min_episodes: int = MIN_EPISODES) -> EpisodeSet:
-    """Generate a task's episode set from ``seed`` (default: its recorded seed)."""
+                         min_episodes: int = MIN_EPISODES, protocol: str = PROTOCOL_VERSION,
+                         split: str | None = None) -> EpisodeSet:
+    """Generate a task's episode set from ``seed`` (default: its recorded seed).
+
+    Protocol 2 (``split`` ``val`` or ``test``): the first ``V2_LAYOUTS[split]`` layouts of the
+    split's range, one episode per distance level on each; targets rotate so that every level
+    holds every target equally often (up to one); heading errors are stratified over [0, pi]
+    within each level; a start pose is redrawn until the oracle's planner reaches the target.
+    """
+    protocol = str(protocol)
+    if protocol == PROTOCOL_V2:
+        return _generate_v2(task, seed, levels, check_split(protocol, split))
     spec: TaskSpec = get_task_spec(task)
     seed = GENERATOR_SEEDS.get(spec.name, 0) if seed is None else seed
     configs = list(range(len(spec.chair_configs))) if spec.chair_configs else [None]
@@ -119,37 +163,87 @@ def generate_episode_set(task: str, seed: int | None = None, levels=DISTANCE_LEV
     return EpisodeSet(spec.name, PROTOCOL_VERSION, spec.content_hash, seed, tuple(levels), tuple(episodes))
 
 
-def episode_set_path(task: str) -> Path:
+def _generate_v2(task: str, seed: int | None, levels, split: str) -> EpisodeSet:
+    from sgbench.planning.grid import planner_for
+    from sgbench.sim.layouts import LAYOUT_SPLITS, make_layout
+
+    spec: TaskSpec = get_task_spec(task, 2)
+    if not spec.has_layouts:
+        raise ProtocolError(f"task {spec.name!r}: a protocol-2 task needs [layouts] in its spec")
+    seed = GENERATOR_SEEDS_V2.get(spec.name, 0) if seed is None else seed
+    first = LAYOUT_SPLITS[split][0]
+    layouts = [first + j for j in range(V2_LAYOUTS[split])]
+    order = np.random.default_rng(seed)
+    episodes = []
+    for i, level in enumerate(levels):
+        strata = order.permutation(len(layouts))
+        for j, layout_id in enumerate(layouts):
+            layout = make_layout(spec, layout_id)
+            target_index = (j + i) % len(layout.targets)
+            chair_config = 0 if layout.chair_configs else None
+            eid = f"{spec.name}-{split}-{len(episodes):04d}"
+            rng = np.random.RandomState(episode_seed(f"{spec.name}/{eid}/{seed}"))
+            phi = float((strata[j] + rng.uniform()) / len(layouts) * math.pi)
+            plan = layout.floor_plan(chair_config)
+            planner = planner_for(layout, chair_config)
+            target_xy = layout.targets[target_index].position[:2]
+            for _ in range(50):
+                try:
+                    start = sample_start_pose(plan, target_xy, level, phi, rng, ROBOT_RADIUS,
+                                              spec.episode.max_start_tries)
+                except StartPoseError as exc:
+                    raise ProtocolError(f"task {spec.name!r}, layout {layout_id}: distance level {level} m is not "
+                                        f"admissible for target {target_index}: {exc}") from None
+                if planner.is_reachable((start.x, start.y), target_index):
+                    break
+            else:
+                raise ProtocolError(f"task {spec.name!r}, layout {layout_id}: no reachable start at {level} m "
+                                    f"from target {target_index}")
+            episodes.append(Episode(eid, episode_seed(eid), target_index, chair_config, float(level), phi,
+                                    (round(start.x, 6), round(start.y, 6), round(start.yaw, 6)), layout_id))
+    return EpisodeSet(spec.name, PROTOCOL_V2, spec.content_hash, seed, tuple(levels), tuple(episodes), split)
+
+
+def episode_set_path(task: str, protocol: str = PROTOCOL_VERSION, split: str | None = None) -> Path:
+    """v1: ``tasks/<task>.episodes.json``; v2: ``tasks/v2/<task>.<split>.episodes.json``."""
+    if str(protocol) == PROTOCOL_V2:
+        return TASKS_DIR / "v2" / f"{task}.{split}.episodes.json"
     return TASKS_DIR / f"{task}.episodes.json"
 
 
 def write_episode_set(episode_set: EpisodeSet, path: Path | None = None) -> Path:
     """Write atomically (temporary file, then rename)."""
-    path = Path(path) if path else episode_set_path(episode_set.task)
+    path = Path(path) if path else episode_set_path(episode_set.task, episode_set.protocol_version, episode_set.split)
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(_dumps(episode_set) + "\n")
     os.replace(tmp, path)
     return path
 
 
-def load_episode_set(task: str, path: Path | None = None) -> EpisodeSet:
+def load_episode_set(task: str, path: Path | None = None, protocol: str = PROTOCOL_VERSION,
+                     split: str | None = None) -> EpisodeSet:
     """Load and check a task's committed episode set against the protocol and the spec."""
-    spec = get_task_spec(task)
-    path = Path(path) if path else episode_set_path(spec.name)
+    protocol = str(protocol)
+    split = check_split(protocol, split)
+    spec = get_task_spec(task, int(protocol))
+    path = Path(path) if path else episode_set_path(spec.name, protocol, split)
+    flags = f" --protocol 2 --split {split}" if split else ""
     if not path.exists():
         raise ProtocolError(f"{path}: no episode set for task {spec.name!r}; make one with "
-                            f"`sgbench episodes --task {spec.name}`")
+                            f"`sgbench episodes --task {spec.name}{flags}`")
     data = json.loads(path.read_text())
-    if data.get("protocol_version") != PROTOCOL_VERSION:
+    if data.get("protocol_version") != protocol:
         raise ProtocolError(f"{path}: episode set of protocol version {data.get('protocol_version')!r}, "
-                            f"this sgbench speaks {PROTOCOL_VERSION!r}")
+                            f"expected {protocol!r}")
+    if data.get("split") != split:
+        raise ProtocolError(f"{path}: an episode set of split {data.get('split')!r}, expected {split!r}")
     if data.get("task_spec_hash") != spec.content_hash:
         raise ProtocolError(f"{path}: made for another version of the task spec (hash {data.get('task_spec_hash')}, "
-                            f"spec now {spec.content_hash}); regenerate it with `sgbench episodes --task {spec.name}` "
-                            f"and bump PROTOCOL_VERSION")
+                            f"spec now {spec.content_hash}); regenerate it with `sgbench episodes --task {spec.name}"
+                            f"{flags}` and bump the protocol version")
     episodes = tuple(Episode(**{**e, "start_pose": tuple(e["start_pose"])}) for e in data["episodes"])
     return EpisodeSet(data["task"], data["protocol_version"], data["task_spec_hash"], data["generator_seed"],
-                      tuple(data["distance_levels"]), episodes)
+                      tuple(data["distance_levels"]), episodes, data.get("split"))
 
 
 # ---------------------------------------------------------------------------- metrics

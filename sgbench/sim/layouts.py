@@ -263,20 +263,23 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
     from sgbench.planning.grid import GridPlanner, PlanningError, goal_regions_for, sample_polyline
 
     rule = spec.layouts.chairs
-    count = int(rng.integers(rule.count[0], rule.count[1] + 1))
+    counts = np.arange(rule.count[0], rule.count[1] + 1)
+    weights = np.ones(len(counts)) if rule.count_weights is None else np.asarray(rule.count_weights, dtype=float)
+    count = int(counts[int(np.searchsorted(np.cumsum(weights) / weights.sum(), rng.uniform(), side="right"))])
     if count == 0:
         return []
     size = tuple(spec.room.size)
     plan = FloorPlan(size, tuple(o.footprint for o in objects.values()))
     goals = goal_regions_for(_GoalSpec(targets, spec.episode.success_distance))
     planner = GridPlanner(plan, goals)
-    lo, hi = DISTANCE_LEVELS[0], DISTANCE_LEVELS[-1]
+    far = [level for level in DISTANCE_LEVELS if level >= 2.0]  # nearer starts are (almost) in the goal region
     paths = []
     for _ in range(rule.candidate_paths):
         t = int(rng.integers(len(targets)))
         state = np.random.RandomState(int(rng.integers(2**31 - 1)))
         try:
-            start = sample_start_pose(plan, targets[t]["position"][:2], rng.uniform(lo, hi), 0.0, state, ROBOT_RADIUS)
+            start = sample_start_pose(plan, targets[t]["position"][:2], far[int(rng.integers(len(far)))], 0.0, state,
+                                      ROBOT_RADIUS)
             paths.append(sample_polyline(planner.path((start.x, start.y), t), 0.05))
         except (StartPoseError, PlanningError):
             continue
@@ -288,9 +291,8 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
         for _ in range(rule.candidate_spots):
             path = paths[int(rng.integers(len(paths)))]
             lengths = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-            at = rng.uniform(0.2, 0.8) * lengths[-1]
+            at = max(0.0, lengths[-1] - rng.uniform(*rule.before_goal))  # where paths converge on a target
             centre = np.array([np.interp(at, lengths, path[:, 0]), np.interp(at, lengths, path[:, 1])])
-            centre = centre + rng.normal(0.0, 0.1, 2)
             yaw, colour = rng.uniform(-math.pi, math.pi), rule.colors[int(rng.integers(len(rule.colors)))]
             fp = _chair_footprint(spec, centre, yaw)
             if _wall_clearance(fp, size) < 0 or any(footprint_gap(fp, o) < spec.layouts.gap for o in taken):

@@ -220,7 +220,7 @@ class ChairPlacement(_Strict):
     colors: list[Colour] = Field(min_length=1)
     candidate_paths: Annotated[int, Field(gt=0)] = 64
     candidate_spots: Annotated[int, Field(gt=0)] = 160
-    before_goal: Vec2 = [0.0, 0.6]
+    before_goal: Vec2 = [0.0, 1.0]
 
 
     @model_validator(mode="after")
