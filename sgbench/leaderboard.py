@@ -37,8 +37,15 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
             raise FileNotFoundError(f"{p}: no such records database or folder")
     frames = []
     for f in files:
-        with sqlite3.connect(f) as conn:
-            df = pd.read_sql_query("SELECT * FROM episodes JOIN runs USING (run_id)", conn)
+        try:
+            conn = sqlite3.connect(f)
+            try:
+                df = pd.read_sql_query("SELECT * FROM episodes JOIN runs USING (run_id)", conn)
+            finally:
+                conn.close()
+        except (sqlite3.Error, pd.errors.DatabaseError) as exc:
+            raise ProtocolError(f"{f}: not a sgbench record database ({exc}); give records.sqlite files or folders "
+                                f"that hold them (leave this one out)") from None
         df["source"] = str(f)
         frames.append(df)
     if not frames:
@@ -53,8 +60,10 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
                               .itertuples())
             raise ProtocolError(f"run {run_id} comes from different checkpoint files in {where}: two agents "
                                 f"under one name; leave one of these databases out")
-    # the same run found in two databases must not count twice
-    return frame.drop_duplicates(subset=["run_id", "episode_id"])
+    # the same run found in two databases must not count twice; episode order, not completion order,
+    # so that means (and their last digits) do not depend on how a run was interrupted and resumed
+    frame = frame.sort_values(["run_id", "episode_id", "source"], kind="stable")
+    return frame.drop_duplicates(subset=["run_id", "episode_id"]).reset_index(drop=True)
 
 
 def _with_options(name: str, options) -> str:
@@ -84,8 +93,17 @@ def _row(g: pd.DataFrame) -> dict:
     row.update(SR=k / n, SR_lo=lo, SR_hi=hi, SR_seed_std=per_seed.std(ddof=1) if len(per_seed) > 1 else float("nan"),
                SPL=g["spl"].mean(), collisions=g["collision"].mean(), time_outs=g["time_out"].mean(),
                seeds=int(g["seed"].nunique()), episodes=n, budget=budget, standard_budget=std,
-               nonstandard_budget=budget != std)
+               nonstandard_budget=budget != std, **_coverage(g))
     return row
+
+
+def _coverage(g: pd.DataFrame) -> dict:
+    """``set_size`` (episodes of the whole set; 0 where records predate it) and ``partial``: some
+    seed recorded fewer (``--episodes K``). Partial rows are marked ‡ and ranked after full ones."""
+    sizes = pd.to_numeric(g["set_size"], errors="coerce").fillna(0) if "set_size" in g else pd.Series([0])
+    size = int(sizes.max()) if len(sizes) else 0
+    per_seed = g.groupby("seed")["episode_id"].nunique()
+    return dict(set_size=size, partial=bool(size > 0 and (per_seed < size).any()))
 
 
 def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.DataFrame]:
@@ -100,9 +118,9 @@ def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.Dat
         table = table.join(seed_aware_columns(g, table)).assign(_split=lambda t: split_rank(t["split"]))
         if not has_splits(g):
             table = table.drop(columns="split")  # v1 tables stay without the column
-        tables[(str(version), str(track), str(task))] = (
-            table.sort_values(["_split", "SR", "SPL"], ascending=[True, False, False], kind="stable")
-            .drop(columns="_split").reset_index(drop=True))
+        tables[(str(version), str(track), str(task))] = (  # partial-set rows apart, after the full-set ones
+            table.sort_values(["_split", "partial", "SR", "SPL"], ascending=[True, True, False, False],
+                              kind="stable").drop(columns="_split").reset_index(drop=True))
     return tables
 
 
@@ -168,7 +186,7 @@ def _seed_aware_cells(r) -> list[str]:
 def markdown_table(table: pd.DataFrame) -> str:
     header = ["agent", "builder", "encoder", "SR@2.0", "SR@2.4", "SR@3.0", "SR (95% CI)", "SR [seed-aware 95%]",
               "IQM", "P(> none)", "seed std",
-              "SPL", "collisions", "time-outs", "seeds", "budget"]
+              "SPL", "collisions", "time-outs", "seeds", "episodes", "budget"]
     if "split" in table:  # protocol v2: the episode set (val / test) of each row
         header.insert(3, "split")
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -178,8 +196,18 @@ def markdown_table(table: pd.DataFrame) -> str:
             r["agent"], r["builder"], r["encoder"], *([r["split"]] if "split" in table else []),
             _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
             f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", *_seed_aware_cells(r), _fmt(r["SR_seed_std"]),
-            _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]), str(r["seeds"]), budget]) + " |")
+            _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]), str(r["seeds"]),
+            _episodes_cell(r), budget]) + " |")
     return "\n".join(lines)
+
+
+def _episodes_cell(r) -> str:
+    """Episodes per seed, ``30 of 300 ‡`` for a partial set (``--episodes K``; not ranked with full sets)."""
+    per_seed = r["episodes"] / max(int(r["seeds"]), 1)
+    text = f"{per_seed:.0f}" if float(per_seed).is_integer() else f"{per_seed:.1f}"
+    if r.get("partial", False):
+        return f"{text} of {int(r['set_size'])} ‡"
+    return text
 
 
 def write_training_figures(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
@@ -238,7 +266,9 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
              "(`sgbench evaluate`), compiled by `sgbench leaderboard` from the per-episode records. "
              "SR@R is the success rate of the episodes starting R m from the target (the paper's columns); "
              "the 95% interval is Wilson's, pooled over the seeds' episodes; 'seed std' is the spread of SR "
-             "over training seeds; † marks a training budget other than the task's standard one.\n")
+             "over training seeds; † marks a training budget other than the task's standard one; 'episodes' is per seed, "
+             "and ‡ marks a partial episode set (`--episodes K`), listed after the full-set rows and not ranked "
+             "with them.\n")
     intro += f"\n{STATS_EXPLANATION}\n"
     readme = out / "README.md"
     extra = out / "NOTES.md"

@@ -1,0 +1,153 @@
+"""Issue 17's plugin flow: representative subsets, the board's partial-set rows, agents in
+processes of their own, training options through evaluate, quiet training, safe folder names."""
+
+from __future__ import annotations
+
+import importlib
+import sqlite3
+import sys
+from collections import Counter
+from dataclasses import dataclass
+
+import pytest
+
+from sgbench.cli import main
+from sgbench.protocol import load_episode_set, representative_subset
+
+
+def test_subsets_are_stratified_deterministic_and_nested():
+    episodes = load_episode_set("two-wall").episodes
+    sub = representative_subset(episodes, 30)
+    assert len(sub) == 30 and sub == representative_subset(episodes, 30)
+    assert set(Counter(e.distance for e in sub).values()) == {5}  # the first 30 all start at 1.0 m
+    assert set(Counter(e.target_index for e in sub).values()) == {5}
+    headings = sorted(e.heading_error for e in sub)
+    assert headings[3] < 0.6 and headings[-4] > 2.5  # spread over [0, pi]
+    ids = {e.id for e in sub}
+    assert ids <= {e.id for e in representative_subset(episodes, 100)}
+    assert [e.id for e in sub] == [e.id for e in episodes if e.id in ids]  # in the set's order
+    assert representative_subset(episodes, len(episodes)) == list(episodes)
+
+
+def test_subsets_stratify_layouts_where_episodes_have_them():
+    @dataclass(frozen=True)
+    class LayoutEpisode:
+        id: str
+        target_index: int
+        chair_config: int | None
+        distance: float
+        heading_error: float
+        layout: int
+
+    episodes = [LayoutEpisode(f"e{i:03d}", i % 2, None, (1.0, 2.0, 3.0)[i % 3], (i * 0.37) % 3.14, i % 4)
+                for i in range(120)]
+    sub = representative_subset(episodes, 24)
+    assert set(Counter(e.distance for e in sub).values()) == {8}
+    assert set(Counter(e.layout for e in sub).values()) == {6}
+    assert set(Counter((e.distance, e.layout) for e in sub).values()) == {2}
+
+
+def test_evaluate_episodes_k_covers_every_distance(tmp_path):
+    from sgbench.evaluate import EvalConfig, evaluate
+
+    frame = evaluate(EvalConfig(task="two-wall", agent="random", text_encoder="hashing", episodes=12,
+                                out=str(tmp_path)), progress=False, log=lambda m: None)
+    assert sorted(Counter(frame["start_distance"]).values()) == [2] * 6
+    assert set(frame["set_size"]) == {324}
+
+
+def test_leaderboard_marks_partial_sets_and_ranks_them_apart(tmp_path):
+    from sgbench.leaderboard import leaderboard_tables, load_records, markdown_table
+    from sgbench.records import EpisodeRecord, RecordStore, RunInfo
+
+    def run(agent, set_size):
+        return RunInfo(task="pole", task_spec_hash="h", episode_set_hash="e", track="state", builder="-",
+                       builder_options={}, encoder="-", encoder_options={}, text_encoder="hashing", agent=agent,
+                       agent_options={}, seed=0, budget=0, standard_budget=0, checkpoint=None, code_version="t",
+                       set_size=set_size)
+
+    full, partial = run("full-agent", 10), run("smoke-agent", 10)
+    with RecordStore(tmp_path / "records.sqlite") as store:
+        for r, n, wins in ((full, 10, 6), (partial, 4, 4)):
+            store.ensure_run(r)
+            for i in range(n):
+                store.add(r.run_id, EpisodeRecord(f"pole-{i:04d}", 0, None, 2.0, 0.1, i < wins, False, False,
+                                                  0.5, 2.0, 2.0, 0.5, 0.1, 50, 0.01))
+    table = next(iter(leaderboard_tables(load_records([tmp_path])).values()))
+    assert list(table["agent"]) == ["full-agent", "smoke-agent"]  # 60% full set above 100% of 4 episodes
+    assert list(table["partial"]) == [False, True] and list(table["episodes"]) == [10, 4]
+    text = markdown_table(table)
+    assert "| episodes |" in text and "| 4 of 10 ‡ |" in text and "| 10 |" in text
+
+
+def test_an_agent_may_run_a_process_of_its_own_in_each_worker(tmp_path, monkeypatch):
+    folder = tmp_path / "plugins"
+    folder.mkdir()
+    (folder / "served_agent.py").write_text('''
+import multiprocessing as mp
+
+import numpy as np
+
+
+def serve(conn):
+    while (msg := conn.recv()) is not None:
+        conn.send(np.array([1.0, 0.0], dtype=np.float32))
+
+
+class Served:
+    """Acts through a policy server in a process of its own."""
+
+    def __init__(self, env, seed=0):
+        self.conn, child = mp.get_context("spawn").Pipe()
+        self.proc = mp.get_context("spawn").Process(target=serve, args=(child,), daemon=True)
+        self.proc.start()
+
+    def reset(self, obs, info):
+        pass
+
+    def act(self, obs, info):
+        self.conn.send(obs["pose"])
+        return self.conn.recv()
+''')
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    monkeypatch.chdir(folder)
+    importlib.invalidate_caches()
+    out = tmp_path / "out"
+    assert main(["evaluate", "--task", "pole", "--agent", "served_agent:Served", "--workers", "2", "--episodes",
+                 "4", "--text-encoder", "hashing", "--out", str(out), "--quiet"]) == 0
+    assert sqlite3.connect(out / "records.sqlite").execute("SELECT COUNT(*) FROM episodes").fetchone()[0] == 4
+
+
+def test_evaluate_passes_training_options_and_stays_quiet(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["evaluate", "--task", "pole", "--agent", "sac-cirl", "--encoder", "scene", "--budget", "120",
+                 "--hyper", "learning_starts=40", "--hyper", "distill_steps=30", "--hyper", "distill_net_arch=[16]",
+                 "--episodes", "2", "--text-encoder", "hashing", "--out", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "step/s" not in err and "it/s" not in err and "%|" not in err, err  # no training or distillation bar
+    options = sqlite3.connect(out / "records.sqlite").execute("SELECT agent_options, budget FROM runs").fetchone()
+    assert '"distill_steps": 30' in options[0] and '"learning_starts": 40' in options[0] and options[1] == 120
+    sidecar = next((out / "checkpoints").glob("*/model.json")).read_text()
+    assert '"distill_steps": 30' in sidecar
+
+
+def test_folder_names_stay_filesystem_safe():
+    from sgbench.training.config import TrainSettings, safe_name
+
+    name = TrainSettings(task="pole", encoder="my_encoders:NearestNode").run_dir().name
+    assert ":" not in name and name.startswith("pole-ground-truth-my_encoders_NearestNode-state-seed0-")
+    assert safe_name("a:b") != safe_name("a_b")
+    assert TrainSettings(task="pole", encoder="scene").run_dir().name == "pole-ground-truth-scene-state-seed0"
+
+
+def test_graph_quality_writes_outside_the_committed_leaderboard_by_default():
+    from sgbench.cli import build_parser
+
+    args = build_parser().parse_args(["graph-quality"])
+    assert args.out == "out/graph-quality"
+
+
+@pytest.mark.parametrize("kind", ["encoders", "agents"])
+def test_list_shows_no_broken_plugins_here(kind, capsys):
+    assert main(["list", kind]) == 0
+    assert "BROKEN" not in capsys.readouterr().out
