@@ -56,6 +56,24 @@ def counts(db: Path) -> tuple[int, int]:
         conn.close()
 
 
+NAN_ENCODER = '''
+import torch
+
+
+class NanOnRealGraphs(torch.nn.Module):
+    """Finite on the dummy batch (5 nodes), NaN on real graphs (padded to 32 nodes)."""
+
+    def __init__(self, text_dim):
+        super().__init__()
+        self.output_dim = 2
+        self.layer = torch.nn.Linear(1, 2)
+
+    def forward(self, nodes, mask, goal, pose):
+        out = self.layer(mask.sum(dim=1, keepdim=True))
+        return out * float("nan") if nodes.shape[1] > 5 else out
+'''
+
+
 @pytest.fixture
 def plugin_dir(tmp_path, monkeypatch):
     """A folder of a user's plugin modules, the working directory (``module:attr`` resolves from
@@ -155,22 +173,7 @@ def test_bad_sidecar_names_its_file(capsys, tmp_path):
 
 
 def test_encoder_nan_on_real_graphs_names_the_plugin_and_leaves_nothing(capsys, tmp_path, plugin_dir):
-    plugin_dir("nan_encoder", '''
-import torch
-
-
-class NanOnRealGraphs(torch.nn.Module):
-    """Finite on the dummy batch (5 nodes), NaN on real graphs (padded to 32 nodes)."""
-
-    def __init__(self, text_dim):
-        super().__init__()
-        self.output_dim = 2
-        self.layer = torch.nn.Linear(1, 2)
-
-    def forward(self, nodes, mask, goal, pose):
-        out = self.layer(mask.sum(dim=1, keepdim=True))
-        return out * float("nan") if nodes.shape[1] > 5 else out
-''')
+    plugin_dir("nan_encoder", NAN_ENCODER)
     out = tmp_path / "out"
     line = refused(capsys, evaluate(out, "--encoder", "nan_encoder:NanOnRealGraphs", "--budget", "60",
                                     "--hyper", "learning_starts=10", "--hyper", "distill_steps=0", "--episodes", "2",
@@ -178,6 +181,38 @@ class NanOnRealGraphs(torch.nn.Module):
                    "graph encoder 'nan_encoder:NanOnRealGraphs'", "NaN/inf", "on a real graph", "step")
     assert "while training" in line
     assert not out.exists()  # no records, no half-trained checkpoint folder
+
+
+def test_encoder_nan_in_evaluation_names_the_plugin_and_the_episode(capsys, tmp_path, plugin_dir):
+    plugin_dir("nan_encoder_eval", NAN_ENCODER)
+    plugin_dir("graph_policy", '''
+import numpy as np
+import torch
+
+from sgbench.encoders.extractor import SceneGraphExtractor
+
+
+class GraphPolicy:
+    """Acts on the graph encoder's features (as a trained policy would)."""
+
+    uses_graph = True
+
+    def __init__(self, env, seed=0, encoder="none", encoder_options=None):
+        self.features = SceneGraphExtractor(env.observation_space, encoder=encoder, encoder_options=encoder_options)
+
+    def reset(self, obs, info):
+        pass
+
+    def act(self, obs, info):
+        keys = ("velocity", "pose", "command", "graph", "graph_mask")
+        self.features({k: torch.as_tensor(obs[k], dtype=torch.float32)[None] for k in keys})
+        return np.zeros(2, dtype=np.float32)
+''')
+    out = tmp_path / "out"
+    refused(capsys, evaluate(out, "--encoder", "nan_encoder_eval:NanOnRealGraphs", "--episodes", "2",
+                             agent="graph_policy:GraphPolicy"),
+            "graph encoder 'nan_encoder_eval:NanOnRealGraphs'", "NaN/inf", "on a real graph", "(in episode pole-")
+    assert counts(out / "records.sqlite")[1] == 0  # no episode record: nothing a rerun takes for progress
 
 
 # ---------------------------------------------------------------------------- plugins
