@@ -15,7 +15,7 @@ import sqlite3
 _FULL = (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC), errno.EFBIG)
 _DENIED = (errno.EACCES, errno.EPERM, errno.EROFS)
 _SHAPE = (errno.ENOTDIR, errno.EISDIR, errno.EEXIST)
-RERUN = "the records committed so far are kept, and rerunning the same command resumes from them"
+RERUN = "the records committed so far are kept, and it resumes from them"
 
 
 def disk_full_message(where: str | None) -> str:
@@ -46,6 +46,13 @@ def environment_error_message(exc: BaseException) -> str | None:
             return f"a record database is read-only ({exc}): choose a folder you can write to"
         return (f"a record database cannot be used ({type(exc).__name__}: {exc}): move it away or use another "
                 f"--out folder")
-    if isinstance(exc, RuntimeError) and "No space left on device" in str(exc):  # torch.save, for one
-        return disk_full_message(None)
+    if isinstance(exc, RuntimeError):  # torch.save reports a failed write as a RuntimeError
+        text = str(exc)
+        if "No space left on device" in text:
+            return disk_full_message(None)
+        if "file write failed" in text or "PytorchStreamWriter failed" in text:
+            first = text.strip().splitlines()[0][:200]
+            return (f"a checkpoint could not be written ({first}): is the disk full or the folder read-only? "
+                    f"Free some space or choose another --out, and rerun the same command (training resumes "
+                    f"from its last checkpoint)")
     return None

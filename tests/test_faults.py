@@ -395,7 +395,7 @@ def test_a_full_disk_keeps_the_records_and_the_rerun_resumes(capsys, small_disk)
         free = shutil.disk_usage(small_disk).free
         f.write(b"\0" * max(free - 96 * 1024, 0))
     refused(capsys, evaluate(out, "--episodes", "40"), "no space left on the device", "records.sqlite",
-            "rerunning the same command resumes")
+            "free some space and rerun the same command", "resumes from them")
     kept = counts(out / "records.sqlite")[1]
     assert 1 <= kept < 40
     filler.unlink()
