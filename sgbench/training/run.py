@@ -128,7 +128,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             state = pickle.load(f)
         check_identity(state["meta"], identity, f"resume checkpoint {resume_dir}")
         check_same_run(state["meta"], meta, f"resume checkpoint {resume_dir}", before_distill=True)
-        if state["meta"].get("plugins", {}) != plugins:
+        if "plugins" in state["meta"] and state["meta"]["plugins"] != plugins:  # older states adopt
             raise ValueError(f"resume checkpoint {resume_dir} was trained with plugins {state['meta'].get('plugins', {})}, "
                              f"this run has {plugins}: a changed plugin cannot continue its training; delete "
                              f"{run_dir} to start again, or use another --out")
