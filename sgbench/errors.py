@@ -38,6 +38,8 @@ def environment_error_message(exc: BaseException) -> str | None:
         if exc.errno in _SHAPE:
             return f"{where}: {what}: a file stands where a folder should be (or the reverse); give another path"
         return f"{where}: {what}" if where else f"{type(exc).__name__}: {what}"
+    if isinstance(exc, (sqlite3.ProgrammingError, sqlite3.InterfaceError, sqlite3.IntegrityError)):
+        return None  # sgbench's own mistake, not the machine's: its traceback is the report
     if isinstance(exc, sqlite3.Error):
         code = getattr(exc, "sqlite_errorcode", None)
         if code == sqlite3.SQLITE_FULL or "disk is full" in str(exc):
