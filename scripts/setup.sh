@@ -73,6 +73,13 @@ if [ ! -f "$stamp" ] || [ "$here/pyproject.toml" -nt "$stamp" ]; then
   touch "$stamp"
 fi
 
+# 4b. the startup hook: tools that gym.make an id they read from a file (ManiSkill's
+# replay_trajectory, SB3's SubprocVecEnv workers) find the sgbench ids without importing it
+if ! "$venv/bin/python" -m sgbench.tooling hook status 2>/dev/null | grep -q ': installed$'; then
+  say "installing the startup hook that registers the sgbench ids wherever gymnasium is imported (sgbench/autoregister.py)"
+  "$venv/bin/python" -m sgbench.tooling hook install >/dev/null
+fi
+
 # 5. Vulkan for SAPIEN's renderer --------------------------------------------
 probe_vulkan() {
   "$venv/bin/python" - <<'PY' >/dev/null 2>&1

@@ -10,7 +10,7 @@ from sgbench.builders import DEFAULT_CACHE, GraphCache, SceneView, build_graph, 
 from sgbench.graph import SceneGraph
 
 
-class SceneGraphObservation(gym.Wrapper):
+class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Adds the episode's scene graph to each observation, padded to ``max_nodes``.
 
     New keys: ``graph`` (max_nodes, 6 + D) float32 in the paper's layout (extent, centre,
@@ -22,11 +22,27 @@ class SceneGraphObservation(gym.Wrapper):
     :param env: a :class:`sgbench.sim.gym_env.NavigationGymEnv` (possibly wrapped).
     :param builder: registered builder name (``sgbench list builders``) or ``module:attr``.
     :param builder_options: the builder's options.
+    :param max_nodes: rows of ``graph``.
+    :param cache: where built graphs are kept (not part of ``env.spec``: a re-made
+        environment uses the default cache).
+
+    The same observation is an option of the registered ids:
+    ``gym.make("sgbench/TwoWall-v0", builder="noisy", builder_options=..., max_nodes=...)``
+    (:func:`sgbench.sim.entry_points.navigation_env`), and ``env.spec`` re-makes it. Added
+    by hand, the wrapper records its arguments too, so ``gym.make(env.spec)`` re-makes that
+    stack as well.
     """
 
     def __init__(self, env: gym.Env, builder: str = "ground-truth", builder_options: dict | None = None,
                  max_nodes: int = 32, cache: GraphCache | None = DEFAULT_CACHE):
+        if isinstance(max_nodes, bool) or not isinstance(max_nodes, (int, np.integer)) or max_nodes < 1:
+            raise ValueError(f"max_nodes must be a positive integer; got {max_nodes!r}")
+        if builder_options is not None and not isinstance(builder_options, dict):
+            raise ValueError(f"builder_options must be a dict of the builder's options; got {builder_options!r}")
+        gym.utils.RecordConstructorArgs.__init__(self, builder=builder, builder_options=builder_options,
+                                                 max_nodes=int(max_nodes))
         super().__init__(env)
+        self._in_spec_kwargs = False  # True when the registered id's kwargs made it (see `spec`)
         base = env.unwrapped
         self.builder_name = builder
         self.builder = make_builder(builder, **(builder_options or {}))
@@ -42,6 +58,14 @@ class SceneGraphObservation(gym.Wrapper):
         })
         self.graph: SceneGraph | None = None
         self._graph_obs: dict[str, np.ndarray] = {}
+
+    @property
+    def spec(self):
+        """As any wrapper's, except when the id's own ``builder=...`` option made this one:
+        then the option is already in the spec's kwargs and re-making adds no second wrapper."""
+        if self._in_spec_kwargs:
+            return self.env.spec
+        return super().spec
 
     def _view(self, info: dict) -> SceneView:
         return SceneView(self.env.unwrapped.scene_spec, info["target_index"], info["chair_config"])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sapien
@@ -20,12 +20,14 @@ from mani_skill.utils import sapien_utils
 from mani_skill.utils.structs.types import SimConfig
 
 from sgbench.sim import episode as rules
+from sgbench.sim.backend import check_sim_backend
 from sgbench.sim.objects import SceneObject, ground_truth_objects
 from sgbench.sim.robot import CAMERA_LINK, ROBOT_RADIUS, DiffDriveBase
 from sgbench.sim.layouts import LAYOUT_SPLITS, check_split, make_layout
 from sgbench.sim.scene import BuiltScene, build_scene, place_chairs, place_layout
 from sgbench.sim.spec import TaskSpec
 from sgbench.sim.tasks import get_task_spec
+from sgbench.sim.vector import prepare_process
 
 SIM_FREQ = 60
 """Physics steps per second (the authors' 1/60 s)."""
@@ -102,6 +104,8 @@ class SceneGraphNavEnv(BaseEnv):
             os.environ.setdefault("LP_NUM_THREADS", "1")
         kwargs.setdefault("reward_mode", "sparse")
         kwargs.setdefault("render_backend", "cpu")
+        check_sim_backend(kwargs.get("sim_backend", "auto"), kwargs.get("num_envs", 1))
+        prepare_process()  # fork is unsafe from here on: choose a start method that works (sgbench.sim.vector)
         super().__init__(*args, robot_uids=robot_uids, **kwargs)
 
     # ------------------------------------------------------------------ configuration
@@ -254,6 +258,42 @@ class SceneGraphNavEnv(BaseEnv):
 
     def _after_control_step(self):
         self.collided = self.collided or self._robot_in_contact()
+        self._refresh_state()
+
+    def get_state_dict(self):
+        """ManiSkill's state (actors, articulations, controller) plus ``task``, a (1, 5) float32
+        row: target index, chair configuration (-1: none), layout (-1: none), collided so far,
+        elapsed steps: what success, reward and time-out read beyond the physics."""
+        state = super().get_state_dict()
+        ep = self.episode
+        state["task"] = torch.tensor([[ep.target_index, -1 if ep.chair_config is None else ep.chair_config,
+                                       -1 if ep.layout is None else ep.layout, float(self.collided),
+                                       int(self._elapsed_steps[0])]], dtype=torch.float32)
+        return state
+
+    def set_state_dict(self, state: dict, env_idx: torch.Tensor = None):
+        """Restore a state of :meth:`get_state_dict` and refresh everything derived from it
+        (pose, velocity, errors, target, layout, collision flag, elapsed steps), so the next
+        observation, reward and success read the restored state. A state without ``task``
+        (from ``set_state`` of a flat vector) keeps the episode and reads the target's
+        position from the bowl."""
+        task = state.get("task")
+        if task is not None:
+            row = np.asarray(task.cpu() if isinstance(task, torch.Tensor) else task, dtype=np.float64).reshape(-1)
+            target_index, chair_config, layout, collided, elapsed = (int(round(v)) for v in row[:5])
+            if self.task_spec.has_layouts and layout >= 0 and layout != self.episode.layout:
+                self.scene_spec = make_layout(self.task_spec, layout)
+                place_layout(self.built, self.scene_spec)  # colours and parked actors; poses follow below
+            self.episode = replace(self.episode, target_index=target_index,
+                                   chair_config=None if chair_config < 0 else chair_config,
+                                   layout=None if layout < 0 else layout)
+            self.collided = bool(collided)
+            self._elapsed_steps[:] = elapsed
+        super().set_state_dict(state, env_idx)
+        if task is not None:
+            self._target_xy = np.array(self.scene_spec.targets[self.episode.target_index].position[:2])
+        else:
+            self._target_xy = self.built.target.pose.p[0, :2].cpu().numpy().astype(np.float64)
         self._refresh_state()
 
     def outcome(self) -> dict[str, bool | float]:

@@ -1,17 +1,24 @@
-"""Registers every task with Gymnasium and with ManiSkill.
+"""Registers every task with Gymnasium and with ManiSkill, cheaply: ``import sgbench`` does
+it, and no id imports SAPIEN before an environment is made.
 
 - Gymnasium: ``gym.make("sgbench/Pole-v0")`` etc. (the spec's ``env_id``) gives
-  :class:`sgbench.sim.gym_env.NavigationGymEnv`, numpy and seeded the Gymnasium way.
+  :class:`sgbench.sim.gym_env.NavigationGymEnv`, numpy and seeded the Gymnasium way;
+  ``builder=...`` (with ``builder_options``, ``max_nodes``) adds the scene graph
+  (:func:`sgbench.sim.entry_points.navigation_env`).
 - ManiSkill: ``gym.make("SGBench-Pole-v0")`` etc. gives the batched-torch ManiSkill3 task
-  :class:`sgbench.sim.env.SceneGraphNavEnv`, for ManiSkill's own tools.
-
-Gymnasium ids are registered on ``import sgbench`` (cheap: the entry point is a string);
-ManiSkill ids when :mod:`sgbench.sim.env` is imported.
+  :class:`sgbench.sim.env.SceneGraphNavEnv`, for ManiSkill's own tools. The Gymnasium
+  entry mirrors what ManiSkill's ``register_env`` writes (its ``MSTimeLimit`` wrapper, no
+  env checker) with a string entry point, so registering imports nothing of ManiSkill;
+  ManiSkill's own table (``REGISTERED_ENVS``) is filled when :mod:`sgbench.sim.env` is
+  imported, i.e. when the first environment is made. (No ``vector_entry_point``: with
+  the time-limit wrapper, Gymnasium refuses that mode for ManiSkill's own ids too, so
+  ``gym.make_vec`` of a ManiSkill id takes ``sync`` or ``async``.)
 """
 
 from __future__ import annotations
 
 import gymnasium as gym
+from gymnasium.envs.registration import WrapperSpec
 
 from sgbench.sim.tasks import BUILTIN_TASKS, get_task_spec
 
@@ -25,14 +32,23 @@ def register_gymnasium_envs() -> None:
     for name in BUILTIN_TASKS:
         spec = get_task_spec(name)
         if spec.env_id not in gym.registry:
-            gym.register(spec.env_id, entry_point="sgbench.sim.gym_env:NavigationGymEnv",
+            gym.register(spec.env_id, entry_point="sgbench.sim.entry_points:navigation_env",
                          kwargs=dict(task=name), max_episode_steps=spec.episode.max_steps)
+        uid = maniskill_id(name)
+        if uid not in gym.registry:
+            steps = spec.episode.max_steps
+            gym.register(uid, entry_point="sgbench.sim.entry_points:maniskill_env", max_episode_steps=steps,
+                         disable_env_checker=True, kwargs=dict(task=name),
+                         additional_wrappers=(WrapperSpec("MSTimeLimit", "mani_skill.utils.registration:TimeLimitWrapper",
+                                                          dict(max_episode_steps=steps)),))
 
 
 def register_maniskill_envs(env_cls) -> None:
-    from mani_skill.utils.registration import REGISTERED_ENVS, register_env
+    """Fill ManiSkill's table of tasks (the Gymnasium ids exist already)."""
+    from mani_skill.utils.registration import REGISTERED_ENVS, register
 
     for name in BUILTIN_TASKS:
         uid = maniskill_id(name)
         if uid not in REGISTERED_ENVS:
-            register_env(uid, max_episode_steps=get_task_spec(name).episode.max_steps, task=name)(env_cls)
+            register(uid, env_cls, max_episode_steps=get_task_spec(name).episode.max_steps,
+                     default_kwargs=dict(task=name))

@@ -1,0 +1,89 @@
+"""Vector environments across processes: which start method is safe with SAPIEN's renderer.
+
+A process that has built a SAPIEN scene holds a Vulkan render context (lavapipe on these
+CPU machines). A child made from it by ``fork`` inherits that context without lavapipe's
+threads, and the first scene the child builds hangs for ever inside
+``svulkan2::core::Context::~Context()``. Gymnasium's ``AsyncVectorEnv`` builds one
+environment in the parent (to read the spaces) and then starts its workers with the
+default start method, which is ``fork`` on Linux before Python 3.14; so
+``gym.make_vec(id, n, vectorization_mode="async")`` hung.
+
+:func:`prepare_process` runs before every sgbench simulator is built. The first time:
+
+- where multiprocessing's default start method is (or would be) ``fork``, it makes
+  :data:`SAFE_START_METHOD` the default (``forkserver``, as stable-baselines3's
+  ``SubprocVecEnv`` and Python 3.14 do; ``spawn`` where there is no forkserver). It
+  replaces ``fork`` even when it was fixed before (tqdm's first progress bar fixes the
+  default to ``fork``, so "set by the user" cannot be told apart), since a forked child
+  of this process can no longer build a simulator. ``spawn`` or ``forkserver`` set
+  before are kept, and a context asked for by name (``multiprocessing.get_context("fork")``,
+  ``vector_kwargs=dict(context=...)``, ``SubprocVecEnv(start_method=...)``) is used as given;
+- it has the forkserver preload :data:`PRELOAD` (its workers then start in about a
+  second instead of importing torch, SAPIEN and ManiSkill each);
+- it marks every child forked from this process from then on, so that a simulator built
+  in such a child fails at once with :data:`FORK_MESSAGE` instead of hanging.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+
+SAFE_START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+"""The start method chosen for a process that builds simulators, unless one was set."""
+
+FORK_MESSAGE = (
+    "this process was forked from one that had built a SAPIEN simulator, and SAPIEN's "
+    "renderer cannot start again after fork (it would hang): start workers with 'forkserver' "
+    "or 'spawn' instead, e.g. gym.make_vec(..., vector_kwargs=dict(context='forkserver')), "
+    "SubprocVecEnv(..., start_method='forkserver'), or leave multiprocessing's start method "
+    "unset and sgbench chooses one"
+)
+
+_prepared = False
+_forked_from_renderer = False
+
+
+class ForkedRendererError(RuntimeError):
+    """A simulator was about to be built in a child forked after SAPIEN started rendering."""
+
+
+def _mark_forked_child() -> None:
+    global _forked_from_renderer
+    _forked_from_renderer = True
+
+
+def prepare_process() -> None:
+    """Call before building a SAPIEN scene in this process (see the module's docstring).
+
+    :raises ForkedRendererError: in a child forked from a process that had built one.
+    """
+    global _prepared
+    if _forked_from_renderer:
+        raise ForkedRendererError(FORK_MESSAGE)
+    if _prepared:
+        return
+    _prepared = True
+    os.register_at_fork(after_in_child=_mark_forked_child)
+    if multiprocessing.get_start_method(allow_none=True) in (None, "fork"):
+        multiprocessing.set_start_method(SAFE_START_METHOD, force=True)
+    _preload_simulator_modules()
+
+
+PRELOAD = ("sgbench.sim.gym_env",)
+"""Modules the forkserver imports once, so that its workers start with SAPIEN, ManiSkill and
+torch imported (importing them creates no render context: forking after it is safe)."""
+
+
+def _preload_simulator_modules() -> None:
+    """Add :data:`PRELOAD` to the forkserver's preload list while it is still the default
+    (``['__main__']``) and the server is not running yet; a list set by the user stays."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    from multiprocessing import forkserver
+
+    server = getattr(forkserver, "_forkserver", None)
+    if server is None or getattr(server, "_forkserver_pid", None) is not None:
+        return
+    if getattr(server, "_preload_modules", None) == ["__main__"]:
+        multiprocessing.set_forkserver_preload(["__main__", *PRELOAD])

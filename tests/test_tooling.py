@@ -1,0 +1,463 @@
+"""Standard RL tooling on the sgbench ids (issue 18): Gymnasium's make / make_vec (sync,
+async), stable-baselines3's make_vec_env with SubprocVecEnv, the graph observation as an
+option of the id, and ManiSkill3's tooling on the SGBench-* ids (gym.make of each id, its
+obs modes, seeded resets, state restore, CPUGymWrapper, ManiSkillVectorEnv, RecordEpisode,
+replay by actions and by env states), as these work for ManiSkill's own PickCube-v1."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import sgbench  # noqa: F401  (registers the ids)
+from sgbench.sim.registration import maniskill_id
+from sgbench.sim.tasks import BUILTIN_TASKS, get_task_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+MS_IDS = [maniskill_id(t) for t in BUILTIN_TASKS]
+GYM_IDS = [get_task_spec(t).env_id for t in BUILTIN_TASKS]
+FAST = dict(text_encoder="hashing")
+
+
+def _run(code: str, *args: str, env: dict | None = None, timeout: int = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, *(["-c", code] if code else []), *args], capture_output=True, text=True,
+                          cwd=ROOT, env={**os.environ, **(env or {})}, timeout=timeout)
+
+
+def _equal_obs(a, b):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for k in a:
+            _equal_obs(a[k], b[k])
+    else:
+        a = a.cpu().numpy() if isinstance(a, torch.Tensor) else np.asarray(a)
+        b = b.cpu().numpy() if isinstance(b, torch.Tensor) else np.asarray(b)
+        np.testing.assert_array_equal(a, b)
+
+
+# ---------------------------------------------------------------------- registration
+def test_import_sgbench_registers_every_id_without_the_simulator():
+    code = ("import sys, json, gymnasium as gym; import sgbench; "
+            "print(json.dumps([[i for i in gym.registry if i.startswith(('sgbench/', 'SGBench-'))], "
+            "sorted(m for m in ('sapien', 'mani_skill', 'torch') if m in sys.modules)]))")
+    out = _run(code, env={"SGBENCH_NO_AUTOREGISTER": "1"})
+    assert out.returncode == 0, out.stderr
+    ids, heavy = json.loads(out.stdout.strip().splitlines()[-1])
+    assert set(GYM_IDS + MS_IDS) <= set(ids)
+    assert heavy == []
+
+
+def test_the_startup_hook_registers_the_ids_where_gymnasium_is_imported(tmp_path):
+    """The .pth hook (sgbench.autoregister) in a site folder of its own: a process that never
+    imports sgbench finds the ids once it imports gymnasium, and imports nothing before."""
+    from sgbench import autoregister
+
+    autoregister.install(str(tmp_path))
+    assert autoregister.status(str(tmp_path)) == (str(tmp_path / autoregister.PTH_NAME), True, True)
+    code = ("import site, sys; site.addsitedir(sys.argv[1]); before = 'sgbench' in sys.modules; "
+            "import gymnasium as gym; print(before, 'SGBench-Pole-v0' in gym.registry, 'sgbench/Pole-v0' in gym.registry)")
+    out = _run(code, str(tmp_path), env={"SGBENCH_NO_AUTOREGISTER": "0"})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "True", "True"]
+    off = _run(code, str(tmp_path), env={"SGBENCH_NO_AUTOREGISTER": "1"})
+    assert off.stdout.split() == ["False", "False", "False"], off.stderr
+    assert autoregister.remove(str(tmp_path)) is not None and autoregister.remove(str(tmp_path)) is None
+
+
+def test_the_setup_installed_the_startup_hook():
+    from sgbench import autoregister
+
+    path, exists, current = autoregister.status()
+    assert exists and current, f"{path} missing or stale: run scripts/setup.sh (or python -m sgbench.tooling hook install)"
+
+
+# ---------------------------------------------------------------------- Gymnasium ids
+def test_graph_option_is_the_wrappers_observation_and_round_trips_through_spec():
+    from sgbench.wrappers import SceneGraphObservation
+
+    opts = dict(builder="noisy", builder_options={"miss_prob": 0.3}, max_nodes=16)
+    env = gym.make("sgbench/TwoWall-v0", **opts, **FAST)
+    assert env.spec.kwargs == {"task": "two-wall", **opts, **FAST} and env.spec.additional_wrappers == ()
+    by_hand = SceneGraphObservation(gym.make("sgbench/TwoWall-v0", **FAST), **opts)
+    remade = gym.make(env.spec)
+    remade_by_hand = gym.make(by_hand.spec)  # the wrapper records its arguments too
+    try:
+        assert env.observation_space == by_hand.observation_space == remade.observation_space
+        assert env.observation_space["graph"].shape == (16, 6 + 128)
+        for e in (env, by_hand, remade, remade_by_hand):
+            e.action_space.seed(0)
+        obs = [e.reset(seed=7)[0] for e in (env, by_hand, remade, remade_by_hand)]
+        for o in obs[1:]:
+            _equal_obs(obs[0], o)
+        assert obs[0]["graph_mask"].sum() > 0
+        action = np.array([0.2, 0.1], np.float32)
+        steps = [e.step(action) for e in (env, by_hand, remade)]
+        for s in steps[1:]:
+            _equal_obs(steps[0][0], s[0])
+            assert s[1:4] == steps[0][1:4]
+    finally:
+        for e in (env, by_hand, remade, remade_by_hand):
+            e.close()
+
+
+def test_graph_option_passes_gymnasium_and_sb3_checks():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make("sgbench/Pole-v0", builder="ground-truth", **FAST)
+    try:
+        check_env(env.unwrapped)
+        check_env(env, skip_render_check=True)
+        sb3_check_env(env, warn=True)
+    finally:
+        env.close()
+
+
+def test_graph_option_bad_input_is_one_clear_error():
+    with pytest.raises(ValueError, match="without builder="):
+        gym.make("sgbench/Pole-v0", max_nodes=8, **FAST)
+    with pytest.raises(ValueError, match="max_nodes must be a positive integer"):
+        gym.make("sgbench/Pole-v0", builder="noisy", max_nodes=0, **FAST)
+    with pytest.raises(Exception, match="no-such-builder"):
+        gym.make("sgbench/Pole-v0", builder="no-such-builder", **FAST)
+
+
+def test_make_vec_async_two_envs_out_of_the_box():
+    """No vector_kwargs: the parent builds an env first (Gymnasium's dummy env and one of
+    ours), and the workers still start (forkserver chosen by sgbench.sim.vector)."""
+    parent = gym.make("sgbench/Pole-v0", **FAST)
+    parent.reset(seed=0)
+    envs = gym.make_vec("sgbench/Pole-v0", num_envs=2, vectorization_mode="async", builder="ground-truth", **FAST)
+    try:
+        assert multiprocessing.get_start_method() in ("forkserver", "spawn")
+        obs, info = envs.reset(seed=[3, 4])
+        assert obs["graph"].shape == (2, 32, 134) and obs["pose"].shape == (2, 3)
+        assert info["episode_seed"][0] != info["episode_seed"][1]
+        for _ in range(3):
+            obs, reward, terminated, truncated, info = envs.step(np.zeros((2, 2), np.float32))
+        assert reward.shape == (2,) and np.all(reward == -0.2)
+        assert envs.spec.kwargs["builder"] == "ground-truth"
+    finally:
+        envs.close()
+        parent.close()
+
+
+def test_make_vec_sync_rgb_matches_single_envs():
+    envs = gym.make_vec("sgbench/TwoWall-v0", num_envs=2, vectorization_mode="sync", track="rgb", **FAST)
+    single = gym.make("sgbench/TwoWall-v0", track="rgb", **FAST)
+    try:
+        obs, _ = envs.reset(seed=[5, 6])
+        one, _ = single.reset(seed=6)
+        assert obs["rgb"].shape == (2, 64, 64, 3) and obs["rgb"].dtype == np.uint8
+        _equal_obs({k: v[1] for k, v in obs.items()}, one)
+        envs.step(np.zeros((2, 2), np.float32))
+    finally:
+        envs.close()
+        single.close()
+
+
+def test_sb3_make_vec_env_with_subproc_vec_env():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env("sgbench/RandomChairs-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
+                        env_kwargs=dict(builder="ground-truth", **FAST))
+    try:
+        obs = venv.reset()
+        assert obs["graph"].shape[0] == 2 and obs["command"].shape == (2, 128)
+        obs, reward, done, info = venv.step(np.zeros((2, 2), np.float32))
+        assert reward.shape == (2,) and "success" in info[0]
+    finally:
+        venv.close()
+
+
+def _build_env_in_forked_child(queue):
+    try:
+        from sgbench.sim.gym_env import NavigationGymEnv
+
+        NavigationGymEnv("pole", text_encoder="hashing").close()
+        queue.put("built")
+    except Exception as exc:
+        queue.put(f"{type(exc).__name__}: {exc}")
+
+
+def test_a_forked_child_of_a_simulator_fails_clearly_instead_of_hanging():
+    from sgbench.sim.vector import FORK_MESSAGE
+
+    env = gym.make("sgbench/Pole-v0", **FAST)  # this process has a render context now
+    try:
+        ctx = multiprocessing.get_context("fork")
+        queue = ctx.Queue()
+        child = ctx.Process(target=_build_env_in_forked_child, args=(queue,))
+        child.start()
+        message = queue.get(timeout=120)
+        child.join(60)
+        assert message == f"ForkedRendererError: {FORK_MESSAGE}"
+    finally:
+        env.close()
+
+
+# ---------------------------------------------------------------------- ManiSkill ids
+@pytest.mark.parametrize("task", list(BUILTIN_TASKS))
+def test_each_maniskill_id_makes_resets_and_steps(task):
+    from mani_skill.utils.registration import REGISTERED_ENVS
+
+    env_id = maniskill_id(task)
+    env = gym.make(env_id)
+    try:
+        assert env_id in REGISTERED_ENVS and env.unwrapped.spec.id == env_id
+        obs, info = env.reset(seed=0)
+        assert isinstance(obs, torch.Tensor) and obs.shape == (1, 11)
+        for _ in range(3):
+            obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert reward.shape == (1,) and terminated.dtype == torch.bool and truncated.dtype == torch.bool
+        assert {"success", "fail", "collision", "distance_error"} <= set(info)
+        assert env.unwrapped.task_spec.name == task
+    finally:
+        env.close()
+
+
+@pytest.fixture(scope="module")
+def render_context():
+    """One camera env kept open: SAPIEN's render context (and its compiled shaders, about
+    10 s on lavapipe) then outlives each test's own env instead of being rebuilt per test."""
+    env = gym.make("SGBench-Pole-v0", obs_mode="sensor_data")
+    yield env
+    env.close()
+
+
+@pytest.mark.parametrize("obs_mode", ["none", "state", "state_dict", "sensor_data", "rgb", "rgbd",
+                                      "depth+segmentation", "pointcloud"])
+def test_maniskill_obs_modes_through_cpu_gym_wrapper(obs_mode, render_context):
+    from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
+
+    env = CPUGymWrapper(gym.make("SGBench-Pole-v0", obs_mode=obs_mode))
+    try:
+        obs, _ = env.reset(seed=1)
+        for _ in range(2):
+            obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+            assert isinstance(reward, float) and isinstance(terminated, bool) and isinstance(truncated, bool)
+        leaves = list(_leaves(obs))
+        assert all(isinstance(x, np.ndarray) for x in leaves)
+        if obs_mode == "state":
+            assert obs.shape == (11,)
+        if obs_mode in ("rgb", "rgbd"):
+            assert obs["sensor_data"]["camera"]["rgb"].shape == (64, 64, 3)
+        if obs_mode == "pointcloud":
+            assert obs["pointcloud"]["xyzw"].shape[1] == 4
+    finally:
+        env.close()
+
+
+def _leaves(x):
+    if isinstance(x, dict):
+        for v in x.values():
+            yield from _leaves(v)
+    else:
+        yield x
+
+
+def test_maniskill_seeded_reset():
+    env = gym.make("SGBench-TwoWall-v0")
+    try:
+        obs, _ = env.reset(seed=2000)
+        for _ in range(5):
+            env.step(env.action_space.sample())
+        _equal_obs(obs, env.reset(seed=2000)[0])
+        env.reset()
+        _equal_obs(obs, env.reset(seed=2000)[0])
+    finally:
+        env.close()
+
+
+def _evaluation(env):
+    info = env.unwrapped.evaluate()
+    return {k: v.clone() for k, v in info.items()}
+
+
+def test_set_state_dict_refreshes_observation_reward_and_success():
+    """ManiSkill's test_states, plus what a reward and success read: restore a state of
+    another episode (another target) after 50 more steps, and everything is as it was."""
+    env = gym.make("SGBench-TwoWall-v0", obs_mode="state_dict")
+    base = env.unwrapped
+    try:
+        env.reset(seed=1000, options=dict(target_index=1))
+        for _ in range(5):
+            env.step(torch.tensor([[0.0, 0.3]]))
+        state, obs, info, command = base.get_state_dict(), base.get_obs(), _evaluation(env), base.command
+        assert state["task"].shape == (1, 5)
+        env.reset(seed=7, options=dict(target_index=4))
+        for _ in range(50):
+            env.step(env.action_space.sample())
+        assert base.command != command
+        base.set_state_dict(state)
+        _equal_obs(obs, base.get_obs())
+        _equal_obs(info, _evaluation(env))
+        assert base.command == command and int(base.elapsed_steps[0]) == 5
+        # and the next step continues the restored episode
+        a = env.step(torch.tensor([[0.5, 0.0]]))
+        base.set_state_dict(state)
+        b = env.step(torch.tensor([[0.5, 0.0]]))
+        _equal_obs(a[0], b[0])
+        _equal_obs(a[1], b[1])
+        # a flat state vector (set_state) restores the physics and reads the target from the bowl
+        flat = base.get_state()
+        env.step(env.action_space.sample())
+        base.set_state(flat)
+        _equal_obs(b[0], base.get_obs())
+    finally:
+        env.close()
+
+
+def test_set_state_dict_restores_a_protocol_v2_layout():
+    from sgbench.sim.env import SceneGraphNavEnv
+
+    env = SceneGraphNavEnv(task="two-wall", protocol=2, obs_mode="state_dict")
+    try:
+        env.reset(seed=0, options=dict(layout=3))
+        state, obs, scene = env.get_state_dict(), env.get_obs(), env.scene_spec
+        objects = env.ground_truth_objects()
+        env.reset(seed=1, options=dict(layout=11))
+        assert env.scene_spec != scene
+        env.set_state_dict(state)
+        assert env.episode.layout == 3 and env.scene_spec == scene and env.ground_truth_objects() == objects
+        _equal_obs(obs, env.get_obs())
+    finally:
+        env.close()
+
+
+def test_gymnasium_env_reads_the_restored_state():
+    """The numpy env reads the same cached pose and velocity: 5 of 11 values were stale."""
+    env = gym.make("sgbench/Pole-v0", **FAST)
+    sim = env.unwrapped.sim
+    try:
+        env.reset(seed=3)
+        for _ in range(4):
+            obs, *_ = env.step(np.array([0.0, 0.5], np.float32))
+        state = sim.get_state_dict()
+        for _ in range(20):
+            env.step(np.array([0.5, -0.5], np.float32))
+        sim.set_state_dict(state)
+        _equal_obs(obs, env.unwrapped._observation())
+    finally:
+        env.close()
+
+
+def test_maniskill_vector_env_cpu_backend():
+    from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
+
+    envs = ManiSkillVectorEnv(gym.make("SGBench-Pole-v0", num_envs=1), auto_reset=True, ignore_terminations=False)
+    try:
+        obs, _ = envs.reset(seed=0)
+        assert obs.shape == (1, 11) and envs.num_envs == 1
+        for _ in range(3):
+            obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        assert reward.shape == (1,)
+    finally:
+        envs.close()
+
+
+def _record(out: Path):
+    """A short successful episode on pole, recorded as ManiSkill records (mp4 + h5 + json)."""
+    from mani_skill.utils.wrappers.record import RecordEpisode
+
+    env = RecordEpisode(gym.make("SGBench-Pole-v0", obs_mode="state", render_mode="rgb_array"), output_dir=str(out),
+                        save_video=True, save_trajectory=True, trajectory_name="traj", info_on_video=False)
+    try:
+        env.reset(seed=1, options=dict(start_distance=1.5, heading_error=0.0))
+        for _ in range(40):  # 0.3 m/s straight at the target: about 20 steps to success
+            _, _, terminated, _, info = env.step(torch.tensor([[-0.5, 0.0]]))
+            if terminated.any():
+                break
+        assert bool(info["success"])
+    finally:
+        env.close()
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory, render_context):
+    out = tmp_path_factory.mktemp("record")
+    _record(out)
+    return out
+
+
+def test_record_episode_writes_mp4_and_h5(recording):
+    import h5py
+
+    assert (recording / "0.mp4").stat().st_size > 0
+    meta = json.loads((recording / "traj.json").read_text())
+    assert meta["env_info"]["env_id"] == "SGBench-Pole-v0"
+    with h5py.File(recording / "traj.h5") as f:
+        traj = f["traj_0"]
+        assert bool(traj["success"][-1]) and set(traj["env_states"]) >= {"actors", "articulations", "task"}
+
+
+def _compare_replay(recording: Path, replayed: Path):
+    import h5py
+
+    with h5py.File(recording / "traj.h5") as a, h5py.File(replayed) as b:
+        for key in ("obs", "actions", "success", "terminated"):
+            np.testing.assert_allclose(np.asarray(a["traj_0"][key], float), np.asarray(b["traj_0"][key], float),
+                                       atol=1e-5, err_msg=key)
+
+
+def test_replay_by_actions(recording, tmp_path):
+    from mani_skill.trajectory import replay_trajectory
+
+    traj = tmp_path / "traj.h5"
+    for name in ("traj.h5", "traj.json"):
+        (tmp_path / name).write_bytes((recording / name).read_bytes())
+    replay_trajectory.main(replay_trajectory.parse_args(["--traj-path", str(traj), "--save-traj", "-o", "state"]))
+    _compare_replay(recording, tmp_path / "traj.state.base_forward_vel.physx_cpu.h5")
+
+
+def test_replay_by_env_states_with_manikills_own_command(recording, tmp_path):
+    """The literal ``python -m mani_skill.trajectory.replay_trajectory``: a fresh process
+    that never imports sgbench finds the id (the startup hook) and replays by env states."""
+    from sgbench import autoregister
+
+    if not autoregister.status()[2]:
+        pytest.fail("the startup hook is not installed: run scripts/setup.sh (or python -m sgbench.tooling hook install)")
+    for name in ("traj.h5", "traj.json"):
+        (tmp_path / name).write_bytes((recording / name).read_bytes())
+    out = _run("", "-m", "mani_skill.trajectory.replay_trajectory", "--traj-path", str(tmp_path / "traj.h5"),
+               "--use-env-states", "--save-traj", "-o", "state")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "1/1=100.00% demos saved" in out.stdout
+    _compare_replay(recording, tmp_path / "traj.state.base_forward_vel.physx_cpu.h5")
+
+
+# ---------------------------------------------------------------------- backends
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a CUDA GPU")
+def test_physx_cuda_without_a_gpu_is_one_clear_error(capsys):
+    from sgbench.sim.backend import SimBackendError
+    from sgbench.tooling import main
+
+    with pytest.raises(SimBackendError, match="needs an NVIDIA GPU with CUDA, and none is available"):
+        gym.make("SGBench-Pole-v0", sim_backend="physx_cuda")
+    with pytest.raises(SimBackendError, match="needs an NVIDIA GPU"):
+        gym.make("sgbench/Pole-v0", sim_options=dict(sim_backend="gpu"), **FAST)
+    with pytest.raises(SimBackendError, match="one environment per process"):
+        gym.make("SGBench-Pole-v0", num_envs=4)
+    assert main(["check", "--sim-backend", "physx_cuda"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs an NVIDIA GPU" in err[0]
+    assert main(["check", "--ids", "SGBench-Nope-v0"]) == 2
+    assert "unknown id 'SGBench-Nope-v0'" in capsys.readouterr().err
+
+
+def test_tooling_check_makes_each_id(capsys):
+    from sgbench.tooling import main
+
+    assert main(["check", "--steps", "2"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [line.split(":")[0] for line in lines] == MS_IDS and all("ok (physx_cpu" in line for line in lines)
