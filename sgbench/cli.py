@@ -289,14 +289,19 @@ def _cmd_graph_quality(args) -> int:
 
 def _cmd_episodes(args) -> int:
     from sgbench.protocol import episode_set_path, generate_episode_set, load_episode_set, write_episode_set
-    from sgbench.sim.tasks import TASKS
+    from sgbench.sim.tasks import TASKS, check_protocol
 
     tasks = TASKS.names() if args.task == "all" else [args.task]
-    for task in tasks:
-        fresh = generate_episode_set(task, seed=args.seed)
-        path = Path(args.out) / f"{task}.episodes.json" if args.out else episode_set_path(task)
+    protocol = str(check_protocol(args.protocol))
+    splits = [None] if protocol == "1" else (["val", "test"] if args.split is None else [args.split])
+    for task, split in ((t, sp) for t in tasks for sp in splits):
+        fresh = generate_episode_set(task, seed=args.seed, protocol=protocol, split=split)
+        name = episode_set_path(task, protocol, split).name
+        path = Path(args.out) / name if args.out else episode_set_path(task, protocol, split)
+        if split:
+            task = f"{task} ({split})"
         if args.check:
-            committed = load_episode_set(task, path)
+            committed = load_episode_set(task.split(" ")[0], path, protocol=protocol, split=split)
             same = committed.content_hash == fresh.content_hash
             print(f"{task}: {len(committed)} episodes in {path}: "
                   f"{'identical to' if same else 'DIFFERENT from'} a fresh generation from seed {fresh.generator_seed}")
@@ -306,6 +311,27 @@ def _cmd_episodes(args) -> int:
         write_episode_set(fresh, path)
         levels = ", ".join(f"{lv:g}" for lv in fresh.distance_levels)
         print(f"{task}: wrote {len(fresh)} episodes (R levels {levels} m; seed {fresh.generator_seed}) to {path}")
+    return 0
+
+
+def _cmd_validity(args) -> int:
+    from sgbench.sim.tasks import TASKS
+    from sgbench.validity import measure_validity, write_validity
+
+    tasks = TASKS.names() if args.task == "all" else [args.task]
+    rows = []
+    for task in tasks:
+        row = measure_validity(task, split=args.split, records=args.records, workers=args.workers,
+                               progress=not args.quiet)
+        rows.append(row)
+        blocked = "" if row["blocked"] != row["blocked"] else f", blocked by chairs {100 * row['blocked']:.1f}%"
+        print(f"{row['task']} ({row['split']}, {row['episodes']} episodes on {row['layouts']} layouts): ambiguous "
+              f"{100 * row['ambiguous']:.1f}%{blocked}; oracle SR {100 * row['oracle_SR']:.1f}%, graph-free floor "
+              f"(prior-goal) {100 * row['floor_SR']:.1f}% [{100 * row['floor_lo']:.1f}, {100 * row['floor_hi']:.1f}]"
+              f": {'valid' if row['valid'] else 'NOT VALID'}")
+    if args.out:
+        for path in write_validity(rows, args.out):
+            print(f"wrote {path}")
     return 0
 
 
@@ -328,7 +354,8 @@ def _eval_config(args):
         encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         agent_options=parse_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
-        backend=args.backend, video=args.video, retrain=args.retrain, hyper=parse_options(args.hyper))
+        backend=args.backend, video=args.video, retrain=args.retrain, hyper=parse_options(args.hyper),
+        protocol=args.protocol, split=args.split)
 
 
 def _cmd_evaluate(args) -> int:
@@ -420,7 +447,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="generator seed (default: the recorded one)")
     p.add_argument("--out", default=None, help="folder (default: beside the task spec)")
     p.add_argument("--check", action="store_true", help="only check that the committed set regenerates identically")
+    p.add_argument("--protocol", type=int, default=1, help="1: the paper's scenes; 2: layouts with val/test splits")
+    p.add_argument("--split", default=None, choices=["val", "test"], help="(protocol 2) one split (default: both)")
     p.set_defaults(func=_cmd_episodes)
+
+    p = sub.add_parser("validity", help="(protocol 2) measure whether a task's test set needs the graph")
+    p.add_argument("--task", default="all", help="a task or 'all'")
+    p.add_argument("--split", default="test", choices=["val", "test"])
+    p.add_argument("--records", default="runs/validity", help="where the oracle's and prior-goal's records go")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", default="out/validity",
+                   help="folder for validity.csv/.md ('' to skip; the committed table: --out leaderboard)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_validity)
 
     p = sub.add_parser("evaluate", help="run the standard protocol and record every episode")
     p.add_argument("--task", required=True)
@@ -441,6 +480,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "always the same episodes)")
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
                    help="(trainable agents) override a training hyper-parameter, e.g. distill_steps=500")
+    p.add_argument("--protocol", type=int, default=1,
+                   help="1: the paper's fixed scenes; 2: layouts that vary, trained on train layouts (tasks/v2/)")
+    p.add_argument("--split", default=None,
+                   help="(protocol 2) val: for choosing settings; test (default): for reporting, never for choosing")
     p.add_argument("--out", default="runs/eval")
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")

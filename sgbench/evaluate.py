@@ -52,6 +52,24 @@ class EvalConfig:
     hyper: dict = field(default_factory=dict)
     """Training hyper-parameters of a trainable agent (``--hyper KEY=VALUE``, e.g. ``distill_steps=500``
     for a small smoke run); its records name every one that differs from the standard."""
+    protocol: int = 1
+    """``1``: the paper's fixed scenes; ``2``: layouts that vary (``tasks/v2/``), trained on train
+    layouts, evaluated on ``split``."""
+    split: str | None = None
+    """Protocol 2: ``val`` (for choosing settings) or ``test`` (the default; for reporting only)."""
+
+    @property
+    def protocol_version(self) -> str:
+        """The protocol of the records: ``"2"`` for a task with layouts, else ``"1"``."""
+        from sgbench.sim.tasks import get_task_spec
+
+        return "2" if get_task_spec(self.task, self.protocol).has_layouts else "1"
+
+    @property
+    def eval_split(self) -> str | None:
+        from sgbench.protocol import check_split
+
+        return check_split(self.protocol_version, self.split)
 
 
 def code_version() -> str:
@@ -83,7 +101,8 @@ def check_config(config: EvalConfig):
     from sgbench.sim.tasks import get_task_spec
     from sgbench.text import make_text_encoder
 
-    _check_task_name(config.task, get_task_spec(config.task))
+    _check_task_name(config.task, get_task_spec(config.task, config.protocol))
+    config.eval_split  # a split the protocol does not have fails here, before anything is written
     if config.episodes is not None and (isinstance(config.episodes, bool) or not isinstance(config.episodes, int)
                                         or config.episodes < 1):
         raise ValueError(f"--episodes must be a whole number of at least 1, got {config.episodes!r}; leave it out "
@@ -117,8 +136,10 @@ def _check_task_name(task: str, spec) -> None:
 
     if not str(task).endswith(".toml") or spec.name not in TASKS:
         return
-    builtin = get_task_spec(spec.name)
-    if task_path(task).resolve() != task_path(spec.name).resolve() and builtin.content_hash != spec.content_hash:
+    protocol = 2 if spec.has_layouts else 1
+    builtin = get_task_spec(spec.name, protocol)
+    if (task_path(task).resolve() != task_path(spec.name, protocol).resolve()
+            and builtin.content_hash != spec.content_hash):
         raise ValueError(f"{task}: names the built-in task {spec.name!r} (name = \"{spec.name}\") but its content "
                          f"differs (spec hash {spec.content_hash}, {spec.name!r} has {builtin.content_hash}): its "
                          f"records would pass for {spec.name!r}'s. Give it a name of its own and make its episode "
@@ -203,7 +224,8 @@ def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_has
         text_encoder=config.text_encoder, agent=config.agent, agent_options=agent_options, seed=seed,
         budget=budget, standard_budget=std, checkpoint=checkpoint, code_version=code_version(),
         checkpoint_sha256=None if checkpoint is None else checkpoint_sha256(checkpoint),
-        plugins=run_plugins(config, uses_graph), set_size=int(set_size))
+        plugins=run_plugins(config, uses_graph), set_size=int(set_size),
+        protocol_version=config.protocol_version, split=config.eval_split)
 
 
 # ---------------------------------------------------------------------------- episodes
@@ -216,7 +238,8 @@ class EpisodeRunner:
         from sgbench.wrappers import SceneGraphObservation
 
         cls = _agent_class(config.agent)
-        env = NavigationGymEnv(task=config.task, track=config.track, text_encoder=config.text_encoder)
+        env = NavigationGymEnv(task=config.task, track=config.track, text_encoder=config.text_encoder,
+                               protocol=config.protocol, split=config.eval_split or "train")
         if getattr(cls, "uses_graph", False):
             env = SceneGraphObservation(env, builder=config.builder, builder_options=config.builder_options)
         self.env = env
@@ -226,12 +249,12 @@ class EpisodeRunner:
         if getattr(cls, "uses_graph", False):
             kwargs.update(encoder=config.encoder, encoder_options=config.encoder_options)
         self.agent = cls(env, **kwargs)
-        self.spec = env.unwrapped.spec_task
         self._planner_for = planner_for
 
     def shortest_path(self, episode: Episode) -> float:
-        """SPL's shortest path (m): the grid planner's, from the start to the success region (radius 1.1 m)."""
-        planner = self._planner_for(self.spec, episode.chair_config, goal_margin=0.0)
+        """SPL's shortest path (m): the grid planner's, from the start to the success region (radius 1.1 m),
+        in the scene of the episode (reset first: a v2 episode's layout)."""
+        planner = self._planner_for(self.env.unwrapped.scene_spec, episode.chair_config, goal_margin=0.0)
         return float(planner.shortest_length(np.asarray(episode.start_pose[:2]), episode.target_index))
 
     def run(self, episode: Episode, on_step: Callable | None = None) -> EpisodeRecord:
@@ -259,7 +282,7 @@ class EpisodeRunner:
             collision=bool(info["collision"]), time_out=bool(info["time_out"]),
             spl=spl(bool(info["success"]), shortest, length), shortest_path=shortest, path_length=length,
             final_distance_error=float(info["distance_error"]), final_angle_error=float(info["angle_error"]),
-            steps=steps, wall_time=time.perf_counter() - t0)
+            steps=steps, wall_time=time.perf_counter() - t0, layout=episode.layout)
 
     def close(self) -> None:
         self.env.close()
@@ -389,7 +412,7 @@ def _done_ids(path: Path, run: RunInfo) -> set[str]:
     :meth:`RecordStore.ensure_run` would) a run whose records would mix with these."""
     if not path.exists() or path.stat().st_size == 0:
         return set()
-    with RecordStore(path) as store:
+    with RecordStore(path, run.protocol_version) as store:
         store.check_run(run)
         return store.done_episode_ids(run.run_id)
 
@@ -406,13 +429,15 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
     from sgbench.sim.tasks import get_task_spec
 
     agent_cls = check_config(config)
-    spec = get_task_spec(config.task)
-    episode_set = load_episode_set(spec.name)
+    spec = get_task_spec(config.task, config.protocol)
+    version = config.protocol_version
+    episode_set = load_episode_set(config.task if str(config.task).endswith(".toml") else spec.name,
+                                   protocol=version, split=config.eval_split)
     episodes = list(representative_subset(episode_set.episodes, config.episodes) if config.episodes is not None
                     else episode_set.episodes)
     out = Path(config.out)
     db = out / "records.sqlite"
-    RecordStore.check(db)  # a foreign or broken database is refused before any training
+    RecordStore.check(db, version)  # a foreign or broken database is refused before any training
     store = None
     run_ids = []
     try:
@@ -433,7 +458,7 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
             failed = True
             try:
                 if store is None:
-                    store = RecordStore(db)
+                    store = RecordStore(db, version)
                 store.ensure_run(run)
                 run_ids.append(run.run_id)
                 frame = store.episodes_frame([run.run_id])

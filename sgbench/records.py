@@ -43,7 +43,8 @@ CREATE TABLE IF NOT EXISTS runs (
     created_at REAL NOT NULL,
     checkpoint_sha256 TEXT,
     plugins TEXT,
-    set_size INTEGER
+    set_size INTEGER,
+    split TEXT
 );
 CREATE TABLE IF NOT EXISTS episodes (
     run_id TEXT NOT NULL REFERENCES runs(run_id),
@@ -63,6 +64,7 @@ CREATE TABLE IF NOT EXISTS episodes (
     steps INTEGER NOT NULL,
     wall_time REAL NOT NULL,
     recorded_at REAL NOT NULL,
+    layout INTEGER,
     PRIMARY KEY (run_id, episode_id)
 );
 """
@@ -112,13 +114,18 @@ class RunInfo:
     with the same versions. Not part of the run id."""
     set_size: int = 0
     """How many episodes the whole episode set holds (a run of ``--episodes K`` records fewer)."""
+    split: str | None = None
+    """Protocol v2: the episode set's split (``val`` or ``test``); ``None`` in v1."""
 
     @property
     def config(self) -> dict:
-        """The configuration without the seed: what 'the same method' means across seeds."""
+        """The configuration without the seed: what 'the same method' means across seeds.
+        (``split`` counts only where set, so v1's run ids stay as they were.)"""
         d = asdict(self)
         for k in ("seed", "checkpoint", "code_version", "checkpoint_sha256", "plugins", "set_size"):
             d.pop(k)
+        if d["split"] is None:
+            d.pop("split")
         return d
 
     @property
@@ -150,6 +157,8 @@ class EpisodeRecord:
     steps: int
     wall_time: float
     extra: dict = field(default_factory=dict, compare=False)
+    layout: int | None = None
+    """Protocol v2: the episode's layout id; ``None`` in v1."""
 
 
 def _plugin_change(old: dict | None, new: dict) -> str | None:
@@ -166,7 +175,7 @@ def _plugin_change(old: dict | None, new: dict) -> str | None:
     return None
 
 
-def _create_atomically(path: Path) -> None:
+def _create_atomically(path: Path, protocol_version: str = PROTOCOL_VERSION) -> None:
     """Make an empty record database at ``path`` unless one is there: built beside it under a
     temporary name and renamed into place, so a kill at any moment leaves either no database
     or a complete one (never a 0-byte file). A 0-byte file (left by older versions) is
@@ -190,7 +199,7 @@ def _create_atomically(path: Path) -> None:
                 conn.execute("PRAGMA journal_mode=WAL")  # kept in the file
                 with conn:
                     conn.executescript(SCHEMA)
-                    conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
+                    conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (protocol_version,))
             finally:
                 conn.close()
             with open(tmp, "rb") as f:
@@ -204,26 +213,30 @@ def _create_atomically(path: Path) -> None:
 
 
 class RecordStore:
-    """The records of one output folder."""
+    """The records of one output folder, all of one protocol version."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, protocol_version: str = PROTOCOL_VERSION):
         self.path = Path(path)
+        self.protocol_version = str(protocol_version)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.check(self.path)
-        _create_atomically(self.path)  # a kill at any moment leaves no database, or a whole one
+        self.check(self.path, self.protocol_version)
+        _create_atomically(self.path, self.protocol_version)  # a kill at any moment leaves no database, or a whole one
         self.conn = sqlite3.connect(self.path, timeout=60.0)
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
         with self.conn:
             self.conn.executescript(SCHEMA)
-            self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (PROTOCOL_VERSION,))
+            self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('protocol_version', ?)", (self.protocol_version,))
             columns = {r[1] for r in self.conn.execute("PRAGMA table_info(runs)")}
-            for column, kind in (("checkpoint_sha256", "TEXT"), ("plugins", "TEXT"), ("set_size", "INTEGER")):
+            for column, kind in (("checkpoint_sha256", "TEXT"), ("plugins", "TEXT"), ("set_size", "INTEGER"),
+                                 ("split", "TEXT")):
                 if column not in columns:  # a database from before these were kept: its runs adopt the next ones
                     self.conn.execute(f"ALTER TABLE runs ADD COLUMN {column} {kind}")
+            if "layout" not in {r[1] for r in self.conn.execute("PRAGMA table_info(episodes)")}:
+                self.conn.execute("ALTER TABLE episodes ADD COLUMN layout INTEGER")
 
     @staticmethod
-    def check(path: str | Path) -> None:
+    def check(path: str | Path, protocol_version: str = PROTOCOL_VERSION) -> None:
         """Refuse (:class:`ProtocolError`, before anything is written or trained) a database at
         ``path`` that is not one of this protocol version's. Creates nothing; an absent or empty
         (0-byte) file passes: it holds no records."""
@@ -254,12 +267,12 @@ class RecordStore:
             raise ProtocolError(f"{path}: holds {runs} runs but no protocol version (its meta row is gone): its "
                                 f"records cannot be told apart from another version's. Use another --out folder; "
                                 f"nothing was written.")
-        if row is not None and row[0] != PROTOCOL_VERSION:
-            raise ProtocolError(f"{path}: records of protocol version {row[0]!r}; this sgbench writes version "
-                                f"{PROTOCOL_VERSION!r}. Use another --out folder; nothing was written.")
+        if row is not None and row[0] != str(protocol_version):
+            raise ProtocolError(f"{path}: records of protocol version {row[0]!r}; this run writes version "
+                                f"{str(protocol_version)!r}. Use another --out folder; nothing was written.")
 
     def _check_version(self) -> None:
-        self.check(self.path)
+        self.check(self.path, self.protocol_version)
 
     def close(self) -> None:
         self.conn.close()

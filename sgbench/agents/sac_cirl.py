@@ -23,7 +23,8 @@ def _settings(config, seed: int, budget: int | None, out_dir):
                          curriculum=None if options.get("curriculum") is None else bool(options["curriculum"]),
                          imitation=bool(options.get("imitation", True)),
                          imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)),
-                         hyper=dict(getattr(config, "hyper", None) or {}))
+                         hyper=dict(getattr(config, "hyper", None) or {}),
+                         protocol=int(getattr(config, "protocol", 1)))
 
 
 def _check_train_options(options: dict) -> None:

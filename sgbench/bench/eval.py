@@ -22,7 +22,7 @@ from sgbench.protocol import load_episode_set
 
 def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
     check_config(config)
-    episode_set = load_episode_set(config.task)
+    episode_set = load_episode_set(config.task, protocol=config.protocol_version, split=config.eval_split)
     runner = EpisodeRunner(replace(config, workers=1), config.seeds[0], config.checkpoint)
     totals: dict[str, float] = defaultdict(float)
     sim = runner.env.unwrapped.sim

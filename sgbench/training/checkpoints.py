@@ -70,6 +70,9 @@ def check_identity(meta: dict, expected: dict, where: str) -> None:
     if meta.get("checkpoint_version") != CHECKPOINT_VERSION:
         raise ValueError(f"{where}: checkpoint format version {meta.get('checkpoint_version')!r}, "
                          f"this sgbench reads {CHECKPOINT_VERSION}")
+    if meta.get("protocol", "1") != expected.get("protocol", "1"):
+        raise ValueError(f"{where} was trained on protocol {meta.get('protocol', '1')}'s scenes, but this run uses "
+                         f"protocol {expected.get('protocol', '1')} (--protocol)")
     for key, want in expected.items():
         got = meta.get(key)
         if got != want:

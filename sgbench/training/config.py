@@ -84,23 +84,36 @@ class TrainSettings:
     """Overrides of the ``[hyper]`` table of ``baselines/sac-cirl.toml``."""
     curriculum_options: dict = field(default_factory=dict)
     """Overrides of the ``[curriculum]`` table."""
+    protocol: int = 1
+    """``2``: train on the task's v2 layouts (``train`` split only; ``tasks/v2/``)."""
 
     def __post_init__(self):
         if self.curriculum is None:
             self.curriculum = bool(standard_switches()["curriculum"])
 
-    def identity(self) -> dict:
-        """What a checkpoint must match to be evaluated or resumed under these settings."""
+    @property
+    def protocol_version(self) -> str:
         from sgbench.sim.tasks import get_task_spec
 
-        return dict(task=get_task_spec(self.task).name, track=self.track, builder=self.builder,
-                    builder_options=self.builder_options, encoder=self.encoder, encoder_options=self.encoder_options,
-                    text_encoder=self.text_encoder)
+        return "2" if get_task_spec(self.task, self.protocol).has_layouts else "1"
+
+    def identity(self) -> dict:
+        """What a checkpoint must match to be evaluated or resumed under these settings
+        (``protocol`` only for v2, so v1's checkpoints keep theirs)."""
+        from sgbench.sim.tasks import get_task_spec
+
+        out = dict(task=get_task_spec(self.task, self.protocol).name, track=self.track, builder=self.builder,
+                   builder_options=self.builder_options, encoder=self.encoder, encoder_options=self.encoder_options,
+                   text_encoder=self.text_encoder)
+        if self.protocol_version != "1":
+            out["protocol"] = self.protocol_version
+        return out
 
     def run_dir(self) -> Path:
         from sgbench.sim.tasks import get_task_spec
 
-        name = f"{get_task_spec(self.task).name}-{self.builder}-{self.encoder}-{self.track}-seed{self.seed}"
+        name = (f"{get_task_spec(self.task, self.protocol).name}-{self.builder}-{self.encoder}-{self.track}"
+                f"{'-v2' if self.protocol_version == '2' else ''}-seed{self.seed}")
         return Path(self.out) / safe_name(name)
 
 

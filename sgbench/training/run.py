@@ -26,7 +26,8 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     from sgbench.sim.gym_env import NavigationGymEnv
     from sgbench.wrappers import SceneGraphObservation
 
-    env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder)
+    env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder,
+                           protocol=settings.protocol, split="train")  # v2: train layouts only
     distance_weight, angle_weight = float(hyper["shaping_distance"]), float(hyper["shaping_angle"])
     if settings.shaping and (distance_weight > 0 or angle_weight > 0):
         from sgbench.shaping import ProgressShaping
@@ -95,13 +96,12 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     from tqdm import tqdm
 
     from sgbench.encoders.extractor import SceneGraphExtractor
-    from sgbench.protocol import PROTOCOL_VERSION
     from sgbench.registry import PluginError
 
     identity = settings.identity()
     final = run_dir / "model.zip"
     resume_dir = run_dir / "resume"
-    meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=PROTOCOL_VERSION, agent="sac-cirl",
+    meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=settings.protocol_version, agent="sac-cirl",
                 seed=settings.seed, budget=budget, curriculum=settings.curriculum, imitation=settings.imitation,
                 shaping=settings.shaping, hyper=hyper, curriculum_config=asdict(cur_config))
     plugins = _plugins(settings)
