@@ -9,5 +9,7 @@ when an environment is made.
 __version__ = "0.1.0"
 
 from sgbench.sim.registration import register_gymnasium_envs as _register
+from sgbench.sim.vector import add_forkserver_preload as _preload
 
 _register()
+_preload("sgbench")  # forkserver workers (SB3's SubprocVecEnv) know the ids too

@@ -46,7 +46,10 @@ def _cmd_check(args) -> int:
             raise ValueError(f"unknown id {env_id!r}; sgbench's ManiSkill ids: "
                              + ", ".join(maniskill_id(t) for t in BUILTIN_TASKS))
     for env_id in ids:
-        env = gym.make(env_id, sim_backend=args.sim_backend, obs_mode=args.obs_mode)
+        try:
+            env = gym.make(env_id, sim_backend=args.sim_backend, obs_mode=args.obs_mode)
+        except (AssertionError, NotImplementedError) as exc:  # ManiSkill's checks of obs_mode and the like
+            raise ValueError(f"{env_id}: {exc}") from exc
         try:
             env.reset(seed=0)
             rng = np.random.default_rng(0)

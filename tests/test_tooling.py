@@ -143,8 +143,8 @@ def test_make_vec_async_two_envs_out_of_the_box():
         assert obs["graph"].shape == (2, 32, 134) and obs["pose"].shape == (2, 3)
         assert info["episode_seed"][0] != info["episode_seed"][1]
         for _ in range(3):
-            obs, reward, terminated, truncated, info = envs.step(np.zeros((2, 2), np.float32))
-        assert reward.shape == (2,) and np.all(reward == -0.2)
+            obs, reward, terminated, truncated, info = envs.step(np.array([[-1.0, 0.0]] * 2, np.float32))  # stand still
+        assert reward.shape == (2,) and set(reward) <= {-0.2, -0.1} and not terminated.any()
         assert envs.spec.kwargs["builder"] == "ground-truth"
     finally:
         envs.close()
@@ -163,6 +163,20 @@ def test_make_vec_sync_rgb_matches_single_envs():
     finally:
         envs.close()
         single.close()
+
+
+def test_make_vec_async_of_a_maniskill_id_through_cpu_gym_wrapper():
+    """As for PickCube-v1: ManiSkill envs are batched torch, CPUGymWrapper makes them numpy."""
+    from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
+
+    envs = gym.make_vec("SGBench-TwoWall-v0", num_envs=2, vectorization_mode="async", wrappers=[CPUGymWrapper])
+    try:
+        obs, _ = envs.reset(seed=0)
+        assert obs.shape == (2, 11) and obs.dtype == np.float32
+        obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        assert reward.shape == (2,) and terminated.dtype == bool
+    finally:
+        envs.close()
 
 
 def test_sb3_make_vec_env_with_subproc_vec_env():
@@ -437,20 +451,23 @@ def test_replay_by_env_states_with_manikills_own_command(recording, tmp_path):
 
 
 # ---------------------------------------------------------------------- backends
-@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a CUDA GPU")
-def test_physx_cuda_without_a_gpu_is_one_clear_error(capsys):
+def test_physx_cuda_is_one_clear_error(capsys):
+    """Without a GPU (here) it says so; with one, that the tasks run on PhysX's CPU backend."""
     from sgbench.sim.backend import SimBackendError
     from sgbench.tooling import main
 
-    with pytest.raises(SimBackendError, match="needs an NVIDIA GPU with CUDA, and none is available"):
+    why = "needs an NVIDIA GPU with CUDA, and none is available" if not torch.cuda.is_available() else "CPU backend only"
+    with pytest.raises(SimBackendError, match=why):
         gym.make("SGBench-Pole-v0", sim_backend="physx_cuda")
-    with pytest.raises(SimBackendError, match="needs an NVIDIA GPU"):
+    with pytest.raises(SimBackendError, match=why):
         gym.make("sgbench/Pole-v0", sim_options=dict(sim_backend="gpu"), **FAST)
     with pytest.raises(SimBackendError, match="one environment per process"):
         gym.make("SGBench-Pole-v0", num_envs=4)
+    with pytest.raises(SimBackendError, match="unknown sim_backend 'tpu'"):
+        gym.make("SGBench-Pole-v0", sim_backend="tpu")
     assert main(["check", "--sim-backend", "physx_cuda"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "needs an NVIDIA GPU" in err[0]
+    assert len(err) == 1 and why in err[0]
     assert main(["check", "--ids", "SGBench-Nope-v0"]) == 2
     assert "unknown id 'SGBench-Nope-v0'" in capsys.readouterr().err
 

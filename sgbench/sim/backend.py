@@ -1,5 +1,9 @@
 """Which ManiSkill simulation backend a sgbench environment can run on, checked up front.
 
+A sgbench task is one environment per process on PhysX's CPU backend: its collision check
+reads ``scene.px.get_contacts()``, which PhysX's GPU system does not have, and its episode
+logic is not batched. (Not run on a GPU machine: none was available when this was written.)
+
 ManiSkill's own answer to ``sim_backend="physx_cuda"`` on a machine without a GPU is a
 traceback that ends in ``RuntimeError: failed to find device "cuda"``;
 :func:`check_sim_backend` says what is wrong and what to use instead, in one line.
@@ -19,7 +23,7 @@ def check_sim_backend(sim_backend: str = "auto", num_envs: int = 1) -> str:
     """The PhysX backend ManiSkill will use (``physx_cpu`` or ``physx_cuda``), after checking it.
 
     :raises SimBackendError: an unknown backend name, more than one environment per
-        process, or ``physx_cuda`` where CUDA is not available.
+        process, or ``physx_cuda`` (without CUDA: says so; with it: CPU backend only).
     """
     if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs != 1:
         raise SimBackendError(f"num_envs={num_envs!r}: a sgbench task runs one environment per process "
@@ -41,4 +45,8 @@ def check_sim_backend(sim_backend: str = "auto", num_envs: int = 1) -> str:
         if not torch.cuda.is_available():
             raise SimBackendError(f"sim_backend={name!r} needs an NVIDIA GPU with CUDA, and none is available "
                                   f"here (torch.cuda.is_available() is False): use sim_backend='physx_cpu'")
+        # PhysX's GPU system has no get_contacts(), which the collision check reads every step
+        raise SimBackendError(f"sim_backend={name!r}: sgbench's tasks run on PhysX's CPU backend only (their "
+                              f"collision check reads CPU contact reports): use sim_backend='physx_cpu', and "
+                              f"vector environments across processes for more")
     return resolved

@@ -74,10 +74,15 @@ PRELOAD = ("sgbench.sim.gym_env",)
 """Modules the forkserver imports once, so that its workers start with SAPIEN, ManiSkill and
 torch imported (importing them creates no render context: forking after it is safe)."""
 
+_OURS = {"sgbench", *PRELOAD}
 
-def _preload_simulator_modules() -> None:
-    """Add :data:`PRELOAD` to the forkserver's preload list while it is still the default
-    (``['__main__']``) and the server is not running yet; a list set by the user stays."""
+
+def add_forkserver_preload(*modules: str) -> None:
+    """Add ``modules`` to what the forkserver imports before it forks workers, while its list
+    is Python's default (``['__main__']``) or holds only sgbench's, and the server has not
+    started. ``import sgbench`` adds ``sgbench`` (so ``gym.make("sgbench/Pole-v0")`` works in
+    the workers of stable-baselines3's ``SubprocVecEnv`` from a notebook or pytest too); the
+    first simulator adds :data:`PRELOAD`. A list the user set stays as it is."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return
     from multiprocessing import forkserver
@@ -85,5 +90,11 @@ def _preload_simulator_modules() -> None:
     server = getattr(forkserver, "_forkserver", None)
     if server is None or getattr(server, "_forkserver_pid", None) is not None:
         return
-    if getattr(server, "_preload_modules", None) == ["__main__"]:
-        multiprocessing.set_forkserver_preload(["__main__", *PRELOAD])
+    current = list(getattr(server, "_preload_modules", None) or [])
+    if not current or not set(current) <= {"__main__", *_OURS}:
+        return
+    multiprocessing.set_forkserver_preload(current + [m for m in modules if m not in current])
+
+
+def _preload_simulator_modules() -> None:
+    add_forkserver_preload(*PRELOAD)
