@@ -271,7 +271,9 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
     size = tuple(spec.room.size)
     plan = FloorPlan(size, tuple(o.footprint for o in objects.values()))
     goals = goal_regions_for(_GoalSpec(targets, spec.episode.success_distance))
-    planner = GridPlanner(plan, goals)
+    with warnings.catch_warnings():  # an unreachable goal region is rejected by the admissibility check later
+        warnings.simplefilter("ignore", RuntimeWarning)
+        planner = GridPlanner(plan, goals)
     far = [level for level in DISTANCE_LEVELS if level >= 2.0]  # nearer starts are (almost) in the goal region
     paths = []
     for _ in range(rule.candidate_paths):
