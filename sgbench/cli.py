@@ -33,7 +33,8 @@ def _outcome_text(info: dict) -> str:
             f"angle error {info['angle_error'] * 57.2958:.1f} deg")
 
 
-def _render(task: str, out: Path, seed: int, steps: int | None, camera_size: int, options: dict) -> dict:
+def _render(task: str, out: Path, seed: int, steps: int | None, camera_size: int, options: dict,
+            protocol: int = 1, split: str = "train") -> dict:
     """Reset, drive the greedy agent for ``steps`` (None: to the end), save the figure."""
     import matplotlib.pyplot as plt
 
@@ -41,7 +42,7 @@ def _render(task: str, out: Path, seed: int, steps: int | None, camera_size: int
     from sgbench.sim.gym_env import NavigationGymEnv
     from sgbench.viz.topdown import scene_figure
 
-    env = NavigationGymEnv(task=task, track="rgb", camera_size=camera_size)
+    env = NavigationGymEnv(task=task, track="rgb", camera_size=camera_size, protocol=protocol, split=split)
     try:
         obs, info = env.reset(seed=seed, options=options)
         start = env.sim.episode.start
@@ -56,7 +57,9 @@ def _render(task: str, out: Path, seed: int, steps: int | None, camera_size: int
                 break
         fig = scene_figure(env.scene_spec, obs["rgb"], target_index=info["target_index"],
                            chair_config=info["chair_config"], pose=obs["pose"], start=(start.x, start.y, start.yaw),
-                           path=path, command=info["command"], outcome=f"greedy agent: {_outcome_text(info)}")
+                           path=path, command=info["command"] + ("" if info.get("layout") is None else
+                                                                 f" (layout {info['layout']}, {split})"),
+                           outcome=f"greedy agent: {_outcome_text(info)}")
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=110, bbox_inches="tight")
         plt.close(fig)
@@ -77,7 +80,17 @@ def _episode_options(args) -> dict:
 
 
 def _cmd_render(args) -> int:
-    info = _render(args.task, Path(args.out), args.seed, args.steps, args.camera_size, _episode_options(args))
+    from sgbench.sim.layouts import LAYOUT_SPLITS, check_split
+
+    options = _episode_options(args)
+    protocol = 2 if (args.split is not None or args.layout is not None) else args.protocol
+    split = check_split(args.split or ("test" if args.layout is not None else "train"))
+    if args.layout is not None:
+        first, stop = LAYOUT_SPLITS[split]
+        if not 0 <= args.layout < stop - first:
+            raise ValueError(f"--layout {args.layout}: the {split} split has layouts 0..{stop - first - 1}")
+        options["layout"] = first + args.layout
+    info = _render(args.task, Path(args.out), args.seed, args.steps, args.camera_size, options, protocol, split)
     print(f"{args.task}: {_outcome_text(info)}")
     print(f"wrote {args.out}")
     return 0
@@ -532,6 +545,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", type=int, default=None, help="target index (default: random)")
     p.add_argument("--chair-config", type=int, default=None)
     p.add_argument("--distance", type=float, default=None, help="start distance R in metres")
+    p.add_argument("--protocol", type=int, default=1, help="2: a layout of the task's v2 suite")
+    p.add_argument("--split", default=None, choices=["train", "val", "test"], help="(protocol 2) whose layouts")
+    p.add_argument("--layout", type=int, default=None, metavar="K",
+                   help="(protocol 2) the K-th layout of --split (default test); its id is the split's first + K")
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser("demo", help="the main job: evaluate the reference agents on a task, print the leaderboard")
