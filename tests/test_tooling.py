@@ -44,6 +44,15 @@ def _equal_obs(a, b):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.fixture(scope="module")
+def render_context():
+    """One camera env kept open: SAPIEN's render context (and its compiled shaders, about
+    10 s on lavapipe) then outlives each test's own env instead of being rebuilt per test."""
+    env = gym.make("SGBench-Pole-v0", obs_mode="sensor_data")
+    yield env
+    env.close()
+
+
 # ---------------------------------------------------------------------- registration
 def test_import_sgbench_registers_every_id_without_the_simulator():
     code = ("import sys, json, gymnasium as gym; import sgbench; "
@@ -151,7 +160,7 @@ def test_make_vec_async_two_envs_out_of_the_box():
         parent.close()
 
 
-def test_make_vec_sync_rgb_matches_single_envs():
+def test_make_vec_sync_rgb_matches_single_envs(render_context):
     envs = gym.make_vec("sgbench/TwoWall-v0", num_envs=2, vectorization_mode="sync", track="rgb", **FAST)
     single = gym.make("sgbench/TwoWall-v0", track="rgb", **FAST)
     try:
@@ -238,15 +247,6 @@ def test_each_maniskill_id_makes_resets_and_steps(task):
         assert env.unwrapped.task_spec.name == task
     finally:
         env.close()
-
-
-@pytest.fixture(scope="module")
-def render_context():
-    """One camera env kept open: SAPIEN's render context (and its compiled shaders, about
-    10 s on lavapipe) then outlives each test's own env instead of being rebuilt per test."""
-    env = gym.make("SGBench-Pole-v0", obs_mode="sensor_data")
-    yield env
-    env.close()
 
 
 @pytest.mark.parametrize("obs_mode", ["none", "state", "state_dict", "sensor_data", "rgb", "rgbd",
@@ -434,7 +434,7 @@ def test_replay_by_actions(recording, tmp_path):
     _compare_replay(recording, tmp_path / "traj.state.base_forward_vel.physx_cpu.h5")
 
 
-def test_replay_by_env_states_with_manikills_own_command(recording, tmp_path):
+def test_replay_by_env_states_with_maniskills_own_command(recording, tmp_path):
     """The literal ``python -m mani_skill.trajectory.replay_trajectory``: a fresh process
     that never imports sgbench finds the id (the startup hook) and replays by env states."""
     from sgbench import autoregister
@@ -478,3 +478,29 @@ def test_tooling_check_makes_each_id(capsys):
     assert main(["check", "--steps", "2"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert [line.split(":")[0] for line in lines] == MS_IDS and all("ok (physx_cpu" in line for line in lines)
+
+
+# ---------------------------------------------------------------------- the README's examples
+def _readme_block(marker: str) -> str:
+    import re
+
+    match = re.search(re.escape(marker) + r".*?```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    assert match, f"README has no python block after {marker!r}"
+    return match.group(1)
+
+
+def test_readme_gym_graph_option_example_runs():
+    scope: dict = {"__name__": "__main__"}
+    exec(compile(_readme_block("<!-- example: gym-graph-option"), "README.md", "exec"), scope)
+    assert scope["obs"]["graph"].shape == (2, 32, 134)
+    assert scope["again"].spec.kwargs == scope["env"].spec.kwargs
+    scope["env"].close()
+    scope["again"].close()
+
+
+def test_readme_maniskill_record_example_runs(tmp_path, monkeypatch, render_context):
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(_readme_block("<!-- example: maniskill-record"), "README.md", "exec"), scope)
+    assert bool(scope["info"]["success"])
+    assert {p.name for p in (tmp_path / "runs" / "record").iterdir()} >= {"0.mp4", "traj.h5", "traj.json"}
