@@ -73,7 +73,7 @@ def install_hook() -> None:
     """Called by the ``.pth`` line at interpreter start."""
     if os.environ.get("SGBENCH_NO_AUTOREGISTER") == "1" or TRIGGER in sys.modules:
         return
-    if not any(isinstance(f, GymnasiumImportHook) or type(f).__name__ == "GymnasiumImportHook" for f in sys.meta_path):
+    if not any(type(f).__name__ == "GymnasiumImportHook" for f in sys.meta_path):  # by name: this file may load twice
         sys.meta_path.insert(0, GymnasiumImportHook())
 
 

@@ -30,7 +30,7 @@ import multiprocessing
 import os
 
 SAFE_START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-"""The start method chosen for a process that builds simulators, unless one was set."""
+"""The default start method of a process that builds simulators (it replaces ``fork``)."""
 
 FORK_MESSAGE = (
     "this process was forked from one that had built a SAPIEN simulator, and SAPIEN's "
@@ -67,7 +67,7 @@ def prepare_process() -> None:
     os.register_at_fork(after_in_child=_mark_forked_child)
     if multiprocessing.get_start_method(allow_none=True) in (None, "fork"):
         multiprocessing.set_start_method(SAFE_START_METHOD, force=True)
-    _preload_simulator_modules()
+    add_forkserver_preload(*PRELOAD)
 
 
 PRELOAD = ("sgbench.sim.gym_env",)
@@ -94,7 +94,3 @@ def add_forkserver_preload(*modules: str) -> None:
     if not current or not set(current) <= {"__main__", *_OURS}:
         return
     multiprocessing.set_forkserver_preload(current + [m for m in modules if m not in current])
-
-
-def _preload_simulator_modules() -> None:
-    add_forkserver_preload(*PRELOAD)
