@@ -235,21 +235,30 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
     written: list[Path] = []
     sections = []
     tables = leaderboard_tables(frame)
-    for (version, track, task), table in sorted(tables.items()):
-        stem = f"{task}-{track}-v{version}"
-        csv = out / f"{stem}.csv"
-        _atomic(csv, lambda tmp: table.to_csv(tmp, index=False))
-        md_text = markdown_table(table)
-        md = out / f"{stem}.md"
-        _atomic(md, lambda tmp: Path(tmp).write_text(md_text + "\n"))
-        g = frame[(frame["protocol_version"].astype(str) == version) & (frame["track"] == track) & (frame["task"] == task)]
-        png = plot_success_vs_distance(g, f"{task} ({track} track, protocol v{version})", out / f"{stem}.png")
-        written += [md, csv, png]
-        sections.append(f"## {task} ({track} track, protocol v{version})\n\n{md_text}\n\n![{stem}]({stem}.png)\n")
+    for (version, track, task), whole in sorted(tables.items()):
+        g_all = frame[(frame["protocol_version"].astype(str) == version) & (frame["track"] == track)
+                      & (frame["task"] == task)]
+        # protocol v2: one board per split (test, the one to report, first); v1: one board
+        parts = ([(None, whole, g_all)] if "split" not in whole else
+                 [(sp, whole[whole["split"] == sp].reset_index(drop=True), g_all[split_labels(g_all) == sp])
+                  for sp in sorted(whole["split"].unique(), key=lambda v: (v != "test", v))])
+        for split, table, g in parts:
+            stem = f"{task}-{track}-v{version}" + (f"-{split}" if split else "")
+            csv = out / f"{stem}.csv"
+            _atomic(csv, lambda tmp: table.to_csv(tmp, index=False))
+            md_text = markdown_table(table)
+            md = out / f"{stem}.md"
+            _atomic(md, lambda tmp: Path(tmp).write_text(md_text + "\n"))
+            what = f"{task} ({track} track, protocol v{version}" + (f", {split} split)" if split else ")")
+            png = plot_success_vs_distance(g, what, out / f"{stem}.png")
+            written += [md, csv, png]
+            sections.append(f"## {what}\n\n{md_text}\n\n![{stem}]({stem}.png)\n")
     if not frame.empty:
         # the checkpoint's hash names the agent file behind each run; untrained agents have none
         keys = ["protocol_version", "track", "task", "agent", "builder", "encoder", "seed", "budget",
                 "config_hash", "run_id"] + (["checkpoint_sha256"] if "checkpoint_sha256" in frame else [])
+        if has_splits(frame):
+            keys.insert(3, "split")
         summary = frame.groupby(keys, dropna=False).agg(
             episodes=("success", "size"), SR=("success", "mean"), SPL=("spl", "mean"),
             collisions=("collision", "mean"), time_outs=("time_out", "mean"), steps=("steps", "mean")).reset_index()

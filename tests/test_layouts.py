@@ -207,3 +207,21 @@ def test_prior_goal_aims_at_the_most_likely_goal():
         assert 0 <= x <= 8 and 0 <= y <= 6 and 0 < share <= 1
     with pytest.raises(ValueError, match="fixed scene"):
         goal_prior(get_task_spec("two-wall"))
+
+
+def test_v2_ids_make_the_layout_tasks_and_round_trip_through_the_spec():
+    import gymnasium as gym
+
+    import sgbench  # noqa: F401  (registers the ids)
+
+    env = gym.make("sgbench/TwoWall-v1", text_encoder="hashing", split="val", builder="ground-truth")
+    try:
+        _, info = env.reset(seed=0)
+        assert split_of(info["layout"]) == "val"
+        again = gym.make(env.spec)
+        try:
+            assert again.reset(seed=0)[1]["layout"] == info["layout"]
+        finally:
+            again.close()
+    finally:
+        env.close()

@@ -23,24 +23,32 @@ from gymnasium.envs.registration import WrapperSpec
 from sgbench.sim.tasks import BUILTIN_TASKS, get_task_spec
 
 
-def maniskill_id(task: str) -> str:
-    """ManiSkill id of a task: ``two-wall`` -> ``SGBench-TwoWall-v0``."""
-    return "SGBench-" + "".join(part.capitalize() for part in task.split("-")) + "-v0"
+def maniskill_id(task: str, protocol: int = 1) -> str:
+    """ManiSkill id of a task: ``two-wall`` -> ``SGBench-TwoWall-v0`` (protocol 2's layouts: ``-v1``)."""
+    return "SGBench-" + "".join(part.capitalize() for part in task.split("-")) + f"-v{int(protocol) - 1}"
 
 
 def register_gymnasium_envs() -> None:
+    """The ids of both suites: ``-v0`` the paper's fixed scenes, ``-v1`` protocol 2's layouts
+    (``split="train"`` by default; ``split="val"|"test"``, ``reset(options={"layout": k})``)."""
     for name in BUILTIN_TASKS:
-        spec = get_task_spec(name)
-        if spec.env_id not in gym.registry:
-            gym.register(spec.env_id, entry_point="sgbench.sim.entry_points:navigation_env",
-                         kwargs=dict(task=name), max_episode_steps=spec.episode.max_steps)
-        uid = maniskill_id(name)
-        if uid not in gym.registry:
-            steps = spec.episode.max_steps
-            gym.register(uid, entry_point="sgbench.sim.entry_points:maniskill_env", max_episode_steps=steps,
-                         disable_env_checker=True, kwargs=dict(task=name),
-                         additional_wrappers=(WrapperSpec("MSTimeLimit", "mani_skill.utils.registration:TimeLimitWrapper",
-                                                          dict(max_episode_steps=steps)),))
+        for protocol in (1, 2):
+            _register(name, protocol)
+
+
+def _register(name: str, protocol: int) -> None:
+    spec = get_task_spec(name, protocol)
+    kwargs = dict(task=name) if protocol == 1 else dict(task=name, protocol=2)
+    if spec.env_id not in gym.registry:
+        gym.register(spec.env_id, entry_point="sgbench.sim.entry_points:navigation_env",
+                     kwargs=kwargs, max_episode_steps=spec.episode.max_steps)
+    uid = maniskill_id(name, protocol)
+    if uid not in gym.registry:
+        steps = spec.episode.max_steps
+        gym.register(uid, entry_point="sgbench.sim.entry_points:maniskill_env", max_episode_steps=steps,
+                     disable_env_checker=True, kwargs=kwargs,
+                     additional_wrappers=(WrapperSpec("MSTimeLimit", "mani_skill.utils.registration:TimeLimitWrapper",
+                                                      dict(max_episode_steps=steps)),))
 
 
 def register_maniskill_envs(env_cls) -> None:
@@ -48,7 +56,8 @@ def register_maniskill_envs(env_cls) -> None:
     from mani_skill.utils.registration import REGISTERED_ENVS, register
 
     for name in BUILTIN_TASKS:
-        uid = maniskill_id(name)
-        if uid not in REGISTERED_ENVS:
-            register(uid, env_cls, max_episode_steps=get_task_spec(name).episode.max_steps,
-                     default_kwargs=dict(task=name))
+        for protocol in (1, 2):
+            uid = maniskill_id(name, protocol)
+            if uid not in REGISTERED_ENVS:
+                register(uid, env_cls, max_episode_steps=get_task_spec(name, protocol).episode.max_steps,
+                         default_kwargs=dict(task=name) if protocol == 1 else dict(task=name, protocol=2))
