@@ -22,7 +22,8 @@ bench: setup
 	$(VENV)/bin/sgbench bench env
 	$(VENV)/bin/sgbench bench train
 
-# the leaderboard's baseline grid (hours: 63 sac-cirl runs of ~10 min, 2 side by side; resumable)
+# the leaderboard's baseline grid (hours: 63 dagger runs of ~10 min, 2 side by side; resumable;
+# AGENT=sac-cirl for the paper's method)
 baselines: setup
 	SGBENCH=$(VENV)/bin/sgbench bash scripts/baselines.sh
 

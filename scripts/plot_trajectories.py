@@ -1,7 +1,7 @@
 """Where a trained agent fails: its paths on the frozen test episodes, drawn on the task's map.
 
     .venv/bin/python scripts/plot_trajectories.py --task pole --out leaderboard/trajectories.png \
-        baselines/checkpoints/pole-ground-truth-scene-state-seed0/model.zip [more checkpoints ...]
+        baselines/checkpoints/dagger/pole-ground-truth-scene-state-seed0/model.zip [more checkpoints ...]
 
 One panel per checkpoint: every ``--every``-th episode of the task's frozen set (the
 protocol's), played deterministically as ``sgbench evaluate`` plays it; paths in green
@@ -20,10 +20,10 @@ import numpy as np
 def play(task: str, checkpoint: str, every: int):
     from sgbench.evaluate import EpisodeRunner, EvalConfig
     from sgbench.protocol import load_episode_set
-    from sgbench.training.checkpoints import read_sidecar
+    from sgbench.training.checkpoints import checkpoint_agent, read_sidecar
 
     meta = read_sidecar(checkpoint)
-    config = EvalConfig(task=task, agent="sac-cirl", builder=meta["builder"],
+    config = EvalConfig(task=task, agent=checkpoint_agent(meta), builder=meta["builder"],
                         builder_options=dict(meta.get("builder_options") or {}), encoder=meta["encoder"],
                         encoder_options=dict(meta.get("encoder_options") or {}),
                         text_encoder=meta["text_encoder"], track=meta["track"])

@@ -106,16 +106,18 @@ def _cmd_demo(args) -> int:
     out = Path(args.out)
     print(f"sgbench demo: the standard protocol on task {args.task!r} for agents {', '.join(args.agents)} "
           f"({args.workers} workers); records in {out}/, leaderboard in {out / 'leaderboard'}/")
+    from sgbench.training.config import TRAINED_AGENTS
+
     for agent in args.agents:
         config = EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
                             episodes=args.episodes)
-        if agent == "sac-cirl":  # the shipped checkpoints only: the demo never trains
+        if agent in TRAINED_AGENTS:  # the shipped checkpoints only: the demo never trains
             from sgbench.training.checkpoints import shipped_seeds
 
-            seeds = shipped_seeds(args.task, builder="ground-truth", encoder="scene")
+            seeds = shipped_seeds(args.task, builder="ground-truth", encoder="scene", agent=agent)
             if not seeds:
-                print(f"sac-cirl: no checkpoint shipped for {args.task!r} in baselines/checkpoints/; skipped (train "
-                      f"one with `sgbench train --task {args.task}`)")
+                print(f"{agent}: no checkpoint shipped for {args.task!r} in baselines/checkpoints/{agent}/; skipped "
+                      f"(train one with `sgbench train --agent {agent} --task {args.task}`)")
                 continue
             config = replace(config, encoder="scene", seeds=tuple(seeds))
         evaluate(config, progress=not args.quiet)
@@ -176,7 +178,8 @@ def _cmd_bench(args) -> int:
         from sgbench.bench.eval import bench_eval
         from sgbench.evaluate import EvalConfig
 
-        config = EvalConfig(task=args.task, agent=args.agent, builder=args.builder, encoder=args.encoder or "none",
+        config = EvalConfig(task=args.task, agent=args.agent or "oracle", builder=args.builder,
+                            encoder=args.encoder or "none",
                             text_encoder=args.text_encoder, track=args.track, checkpoint=args.checkpoint)
         r = bench_eval(config, episodes=args.episodes)
         print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track), {r['episodes']} episodes, "
@@ -188,11 +191,12 @@ def _cmd_bench(args) -> int:
         from sgbench.registry import parse_options
 
         say = (lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else (lambda m: None)
+        agent = args.agent or "dagger"
         r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
-                        text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say)
-        print(f"sgbench bench train: sac-cirl on {r['task']} ({r['encoder']} encoder, {r['features']} features), "
+                        text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say, agent=agent)
+        print(f"sgbench bench train: {agent} on {r['task']} ({r['encoder']} encoder, {r['features']} features), "
               f"{r['steps']} steps, one process")
-        print(f"  sac-cirl {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
+        print(f"  {agent} {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}")
         if r["distill"]:
             d = r["distill"]
@@ -406,14 +410,12 @@ def _cmd_train(args) -> int:
     from sgbench.training.config import TrainSettings
     from sgbench.training.run import run_training
 
-    if args.agent != "sac-cirl":
-        raise ValueError(f"sgbench train trains sac-cirl only, got --agent {args.agent!r}")
     settings = TrainSettings(
         task=args.task, builder=args.builder, builder_options=parse_options(args.builder_opt),
         encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=args.curriculum,
-        imitation=not args.no_imitation, imitation_share=args.imitation_share, shaping=not args.no_shaping,
-        hyper=parse_options(args.hyper))
+        imitation=args.imitation, imitation_share=args.imitation_share, shaping=args.shaping,
+        hyper=parse_options(args.hyper), protocol=args.protocol, agent=args.agent)
     path = run_training(settings, progress=not args.quiet)
     print(f"checkpoint: {path}")
     return 0
@@ -505,9 +507,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_evaluate)
 
-    p = sub.add_parser("train", help="train sac-cirl (curriculum + imitation); rerun the same command to resume")
+    p = sub.add_parser("train", help="train sac-cirl (the paper's method) or dagger; rerun the same command to resume")
     p.add_argument("--task", required=True)
-    p.add_argument("--agent", default="sac-cirl")
+    p.add_argument("--agent", default="sac-cirl", choices=["sac-cirl", "dagger"],
+                   help="sac-cirl (default): the paper's method, baselines/sac-cirl.toml; dagger: the planner's "
+                        "imitation recipe (DAgger labels, cloning, distilled actor), baselines/dagger.toml")
     p.add_argument("--builder", default="ground-truth")
     p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--encoder", default="scene")
@@ -515,19 +519,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
     p.add_argument("--track", default="state", choices=["state", "rgb"])
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=int, default=None, help="environment steps (default: baselines/sac-cirl.toml)")
+    p.add_argument("--budget", type=int, default=None, help="environment steps (default: baselines/<agent>.toml)")
+    p.add_argument("--protocol", type=int, default=1,
+                   help="1: the paper's fixed scenes; 2: the task's v2 layouts, trained on its train layouts only")
     p.add_argument("--out", default="runs/train")
     cur = p.add_mutually_exclusive_group()
     cur.add_argument("--curriculum", dest="curriculum", action="store_true", default=None,
-                     help="the paper's (R, phi) curriculum (default: [train] curriculum of baselines/sac-cirl.toml)")
+                     help="the paper's (R, phi) curriculum (default: [train] curriculum of baselines/<agent>.toml: "
+                          "on for sac-cirl, off for dagger)")
     cur.add_argument("--no-curriculum", dest="curriculum", action="store_false",
                      help="the task's own start distribution")
-    p.add_argument("--no-imitation", action="store_true", help="no control-module demonstrations")
+    imi = p.add_mutually_exclusive_group()
+    imi.add_argument("--imitation", dest="imitation", action="store_true", default=None,
+                     help="the control module's demonstration episodes (the standard of both agents)")
+    imi.add_argument("--no-imitation", dest="imitation", action="store_false", help="no control-module demonstrations")
     p.add_argument("--imitation-share", type=float, default=None, help="share of demonstration episodes (0.3)")
-    p.add_argument("--no-shaping", action="store_true",
-                   help="train on the paper's reward alone (no progress shaping, see sgbench/shaping.py)")
+    sha = p.add_mutually_exclusive_group()
+    sha.add_argument("--shaping", dest="shaping", action="store_true", default=None,
+                     help="add the training-only progress reward of sgbench/shaping.py (dagger's standard)")
+    sha.add_argument("--no-shaping", dest="shaping", action="store_false",
+                     help="train on the paper's reward alone (sac-cirl's standard)")
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a [hyper] value of baselines/sac-cirl.toml, e.g. bc_weight=0")
+                   help="override a [hyper] value of baselines/<agent>.toml, e.g. bc_weight=0")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_train)
 
@@ -553,8 +566,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the main job: evaluate the reference agents on a task, print the leaderboard")
     p.add_argument("--task", default="pole")
-    p.add_argument("--agents", nargs="+", default=["oracle", "random", "sac-cirl"],
-                   help="agents to evaluate; sac-cirl runs its shipped scene-encoder checkpoints (all seeds)")
+    p.add_argument("--agents", nargs="+", default=["oracle", "random", "dagger"],
+                   help="agents to evaluate; dagger and sac-cirl run their shipped scene-encoder checkpoints (all "
+                        "seeds; an agent with none shipped is skipped)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--episodes", type=int, default=None, metavar="K",
                    help="a representative subset of K episodes of the set")
@@ -571,14 +585,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--json", default=None, help="also write the results as JSON")
     p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph, eval) text encoder")
-    p.add_argument("--agent", default="oracle", help="(eval) agent")
+    p.add_argument("--agent", default=None, help="(eval) agent (default oracle); (train) dagger (default) or sac-cirl")
     p.add_argument("--builder", default="ground-truth", help="(eval) graph builder")
     p.add_argument("--encoder", default=None, help="(eval, train) graph encoder (default: none for eval, scene for train)")
     p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) track")
     p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
     p.add_argument("--episodes", type=int, default=20, help="(eval) episodes to play")
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                   help="(train) override a [hyper] value of baselines/sac-cirl.toml, e.g. expert_labels=all")
+                   help="(train) override a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_bench)
     return parser

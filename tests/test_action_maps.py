@@ -35,7 +35,7 @@ def test_training_env_stores_expert_actions_in_the_agents_terms():
     from sgbench.curriculum import Curriculum, CurriculumConfig
     from sgbench.train import TrainSettings, make_env, resolve_hyper
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=1.0,
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", imitation_share=1.0,
                              hyper=dict(action_map="stop-zone"))
     hyper, _ = resolve_hyper(settings)
     env = make_env(settings, hyper, Curriculum(CurriculumConfig(r_start=2.0, phi_start=1.5)))  # 86 deg off
@@ -53,17 +53,17 @@ def test_training_env_stores_expert_actions_in_the_agents_terms():
 
 
 def test_a_checkpoint_trained_with_the_stop_zone_acts_through_it(tmp_path):
-    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.agents.dagger import DaggerAgent
     from sgbench.sim.gym_env import NavigationGymEnv
     from sgbench.train import TrainSettings, run_training
     from sgbench.wrappers import SceneGraphObservation
 
     hyper = dict(learning_starts=50, buffer_size=2000, checkpoint_every=1000, batch_size=16, net_arch=[16, 16],
                  action_map="stop-zone", distill_steps=20, distill_net_arch=[16, 16])
-    path = run_training(TrainSettings(task="pole", text_encoder="hashing", budget=120, out=str(tmp_path),
+    path = run_training(TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=120, out=str(tmp_path),
                                       hyper=hyper), progress=False, log=lambda m: None)
     env = SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing"))
-    agent = SacCirlAgent(env, checkpoint=path, encoder="scene")
+    agent = DaggerAgent(env, checkpoint=path, encoder="scene")
     assert agent.action_map == "stop-zone"
     obs, info = env.reset(seed=3)
     for _ in range(5):

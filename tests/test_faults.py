@@ -22,7 +22,7 @@ import pytest
 from sgbench.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
-SHIPPED = REPO / "baselines" / "checkpoints" / "pole-ground-truth-scene-state-seed0"
+SHIPPED = REPO / "baselines" / "checkpoints" / "dagger" / "pole-ground-truth-scene-state-seed0"
 FAST = ["--task", "pole", "--text-encoder", "hashing", "--quiet"]
 
 
@@ -157,7 +157,7 @@ def test_truncated_checkpoint_with_workers_is_refused_before_a_run_row(capsys, t
     shutil.copy(SHIPPED / "model.json", ckpt.parent / "model.json")
     out = tmp_path / "out"
     refused(capsys, evaluate(out, "--encoder", "scene", "--checkpoint", str(ckpt), "--workers", "2",
-                             agent="sac-cirl"), str(ckpt), "truncated or corrupt", "--retrain")
+                             agent="dagger"), str(ckpt), "truncated or corrupt", "--retrain")
     assert not out.exists()
 
 
@@ -167,7 +167,7 @@ def test_bad_sidecar_names_its_file(capsys, tmp_path):
     shutil.copy(SHIPPED / "model.zip", ckpt)
     (ckpt.parent / "model.json").write_text('{"task": "pole", "seed"')  # cut short
     out = tmp_path / "out"
-    refused(capsys, evaluate(out, "--encoder", "scene", "--checkpoint", str(ckpt), agent="sac-cirl"),
+    refused(capsys, evaluate(out, "--encoder", "scene", "--checkpoint", str(ckpt), agent="dagger"),
             str(ckpt.parent / "model.json"), "not valid JSON")
     assert not out.exists()
 
@@ -177,7 +177,7 @@ def test_encoder_nan_on_real_graphs_names_the_plugin_and_leaves_nothing(capsys, 
     out = tmp_path / "out"
     line = refused(capsys, evaluate(out, "--encoder", "nan_encoder:NanOnRealGraphs", "--budget", "60",
                                     "--hyper", "learning_starts=10", "--hyper", "distill_steps=0", "--episodes", "2",
-                                    agent="sac-cirl"),
+                                    agent="dagger"),
                    "graph encoder 'nan_encoder:NanOnRealGraphs'", "NaN/inf", "on a real graph", "step")
     assert "while training" in line
     assert not out.exists()  # no records, no half-trained checkpoint folder

@@ -120,7 +120,7 @@ class Served:
 
 def test_evaluate_passes_training_options_and_stays_quiet(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["evaluate", "--task", "pole", "--agent", "sac-cirl", "--encoder", "scene", "--budget", "120",
+    assert main(["evaluate", "--task", "pole", "--agent", "dagger", "--encoder", "scene", "--budget", "120",
                  "--hyper", "learning_starts=40", "--hyper", "distill_steps=30", "--hyper", "distill_net_arch=[16]",
                  "--episodes", "2", "--text-encoder", "hashing", "--out", str(out), "--quiet"]) == 0
     err = capsys.readouterr().err
@@ -135,9 +135,9 @@ def test_folder_names_stay_filesystem_safe():
     from sgbench.training.config import TrainSettings, safe_name
 
     name = TrainSettings(task="pole", encoder="my_encoders:NearestNode").run_dir().name
-    assert ":" not in name and name.startswith("pole-ground-truth-my_encoders_NearestNode-state-seed0-")
+    assert ":" not in name and name.startswith("sac-cirl-pole-ground-truth-my_encoders_NearestNode-state-seed0-")
     assert safe_name("a:b") != safe_name("a_b")
-    assert TrainSettings(task="pole", encoder="scene").run_dir().name == "pole-ground-truth-scene-state-seed0"
+    assert TrainSettings(task="pole", encoder="scene").run_dir().name == "sac-cirl-pole-ground-truth-scene-state-seed0"
 
 
 def test_graph_quality_writes_outside_the_committed_leaderboard_by_default():

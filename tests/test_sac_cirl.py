@@ -1,4 +1,7 @@
-"""sac-cirl: the curriculum rule, imitation transitions, training/resume, checkpoints, evaluation."""
+"""sac-cirl and dagger: the curriculum rule, imitation transitions, training/resume, checkpoints, evaluation.
+
+Most tests exercise the shared machinery on dagger's recipe (labels, cloning, distillation); the
+tests at the end check that the two agents have their own names, settings and checkpoints."""
 
 from __future__ import annotations
 
@@ -96,7 +99,7 @@ def test_imitation_transitions_store_the_executed_action_and_the_demo_flag():
     from sgbench.encoders.extractor import SceneGraphExtractor
     from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=1.0)
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", imitation_share=1.0)
     hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
     executed = []
@@ -208,7 +211,7 @@ def trained(tmp_path_factory):
     from sgbench.train import TrainSettings, run_training
 
     out = tmp_path_factory.mktemp("train")
-    settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(out), hyper=dict(TINY))
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=300, out=str(out), hyper=dict(TINY))
     path = run_training(settings, progress=False, log=lambda m: None)
     return settings, path
 
@@ -216,7 +219,7 @@ def trained(tmp_path_factory):
 def test_training_with_the_curriculum_logs_its_level_per_episode(tmp_path):
     from sgbench.train import TrainSettings, load_baseline, run_training
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", budget=150, out=str(tmp_path), curriculum=True,
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=150, out=str(tmp_path), curriculum=True,
                              hyper=dict(TINY, learning_starts=50))
     run_training(settings, progress=False, log=lambda m: None)
     rows = list(csv.DictReader((settings.run_dir() / "episodes.csv").open()))
@@ -271,7 +274,7 @@ def test_an_interrupted_run_resumes_from_its_periodic_checkpoint(tmp_path, monke
     import sgbench.train as train
     import sgbench.training.logs as training_logs
 
-    settings = train.TrainSettings(task="pole", text_encoder="hashing", budget=320, out=str(tmp_path),
+    settings = train.TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=320, out=str(tmp_path),
                                    hyper=dict(TINY), imitation=False)
     real_plot = training_logs.plot_training
 
@@ -294,17 +297,17 @@ def test_an_interrupted_run_resumes_from_its_periodic_checkpoint(tmp_path, monke
 
 
 def test_checkpoint_for_another_encoder_or_task_is_refused(trained):
-    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.agents.dagger import DaggerAgent
     from sgbench.evaluate import EvalConfig
 
     _, path = trained
-    ok = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path)
-    SacCirlAgent.check_checkpoint(path, ok)
+    ok = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", checkpoint=path)
+    DaggerAgent.check_checkpoint(path, ok)
     for change, word in ((dict(encoder="target"), "encoder"), (dict(task="two-wall"), "task"),
                          (dict(builder="noisy"), "builder"), (dict(text_encoder="minilm"), "text_encoder"),
                          (dict(track="rgb"), "track")):
         with pytest.raises(ValueError, match=word):
-            SacCirlAgent.check_checkpoint(path, EvalConfig(**{**ok.__dict__, **change}))
+            DaggerAgent.check_checkpoint(path, EvalConfig(**{**ok.__dict__, **change}))
 
 
 def test_evaluate_a_checkpoint(trained, tmp_path):
@@ -312,13 +315,13 @@ def test_evaluate_a_checkpoint(trained, tmp_path):
     from sgbench.evaluate import EvalConfig, evaluate
 
     _, path = trained
-    config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path,
+    config = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", checkpoint=path,
                         episodes=3, out=str(tmp_path / "eval"))
     frame = evaluate(config, progress=False, log=lambda m: None)
     assert len(frame) == 3 and set(frame["encoder"]) == {"scene"}
     # the CLI refuses a mismatching checkpoint before writing anything
     out = tmp_path / "bad"
-    rc = main(["evaluate", "--task", "pole", "--agent", "sac-cirl", "--encoder", "target", "--text-encoder",
+    rc = main(["evaluate", "--task", "pole", "--agent", "dagger", "--encoder", "target", "--text-encoder",
                "hashing", "--checkpoint", path, "--episodes", "3", "--out", str(out), "--quiet"])
     assert rc == 2 and not out.exists()
 
@@ -338,7 +341,7 @@ def test_records_of_a_checkpoint_carry_its_seed_budget_and_settings(trained, tmp
     out = str(tmp_path / "eval")
     runs = []
     for checkpoint in (path, str(other)):
-        config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing",
+        config = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing",
                             checkpoint=checkpoint, episodes=2, out=out)
         frame = evaluate(config, progress=False, log=lambda m: None)  # --seeds left at its default, 0
         assert len(frame) == 2 and frame["run_id"].nunique() == 1
@@ -350,23 +353,23 @@ def test_records_of_a_checkpoint_carry_its_seed_budget_and_settings(trained, tmp
     assert second == dict(first, distill_steps=77)  # another configuration: its own run and leaderboard row
     assert runs[0]["config_hash"] != runs[1]["config_hash"]
     with pytest.raises(ValueError, match="--seeds"):
-        evaluate(EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path,
+        evaluate(EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", checkpoint=path,
                             seeds=(0, 1), episodes=2, out=str(tmp_path / "two")), progress=False)
 
 
 def test_standard_budget_reads_the_baseline_file():
-    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.agents.dagger import DaggerAgent
     from sgbench.evaluate import standard_budget
 
     for task in ("pole", "two-wall", "random-chairs"):
-        assert SacCirlAgent.standard_budget(task) > 0
-    assert standard_budget("pole", "sac-cirl") == SacCirlAgent.standard_budget("pole")
+        assert DaggerAgent.standard_budget(task) > 0
+    assert standard_budget("pole", "dagger") == DaggerAgent.standard_budget("pole")
 
 
 def test_evaluate_without_a_checkpoint_trains_under_the_given_budget(tmp_path):
     from sgbench.evaluate import EvalConfig, evaluate
 
-    config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", budget=300,
+    config = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", budget=300,
                         episodes=2, out=str(tmp_path / "ev"))
     frame = evaluate(config, progress=False, log=lambda m: None)
     assert len(frame) == 2 and set(frame["encoder"]) == {"scene"} and set(frame["budget"]) == {300}
@@ -383,7 +386,7 @@ def test_behaviour_cloning_pulls_the_actor_towards_demonstrations_the_critic_pre
     from sgbench.encoders.extractor import SceneGraphExtractor
     from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5)
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", imitation_share=0.5)
     hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
     model = CirlSAC("MultiInputPolicy", env, buffer_size=1000, learning_starts=10_000,
@@ -429,7 +432,7 @@ def test_expert_labels_all_label_the_policys_own_steps_and_the_cloning_step_read
     from sgbench.encoders.extractor import SceneGraphExtractor
     from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", imitation_share=0.5,
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", imitation_share=0.5,
                              hyper={"expert_labels": "all"})
     hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
@@ -482,7 +485,7 @@ def _labelled_model(encoder: str, steps: int = 300, task: str = "pole"):
     from sgbench.encoders.extractor import SceneGraphExtractor
     from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, make_env, resolve_hyper
 
-    settings = TrainSettings(task=task, text_encoder="hashing", imitation_share=0.5, encoder=encoder,
+    settings = TrainSettings(agent="dagger", task=task, text_encoder="hashing", imitation_share=0.5, encoder=encoder,
                              hyper={"expert_labels": "all"})
     hyper, cur = resolve_hyper(settings)
     env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
@@ -611,17 +614,17 @@ def test_distillation_into_an_actor_of_other_widths_replaces_it_and_saves_with_i
 
 
 def test_training_distills_into_a_student_of_its_own_widths(tmp_path):
-    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.agents.dagger import DaggerAgent
     from sgbench.train import CirlSAC, TrainSettings, run_training
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
                              hyper=dict(TINY, expert_labels="all", distill_steps=50, distill_fresh=True,
                                         distill_net_arch=[40]))
     path = run_training(settings, progress=False, log=lambda m: None)
     assert _widths(CirlSAC.load(path, device="cpu").actor.latent_pi) == [40]
     # the SAC actor that collected the data kept the trained widths (the resume checkpoint's)
     assert _widths(CirlSAC.load(settings.run_dir() / "resume" / "model.zip", device="cpu").actor.latent_pi) == [32, 32]
-    assert SacCirlAgent.checkpoint_run(path)[2]["distill_net_arch"] == [40]
+    assert DaggerAgent.checkpoint_run(path)[2]["distill_net_arch"] == [40]
 
 
 def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
@@ -630,7 +633,7 @@ def test_training_distills_into_a_wider_actor_after_the_budget(tmp_path):
     from sgbench.train import TrainSettings, read_sidecar, run_training
 
     logs = []
-    settings = TrainSettings(task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=300, out=str(tmp_path),
                              hyper=dict(TINY, expert_labels="all", distill_steps=50, distill_fresh=True,
                                         actor_net_arch=[48], distill_net_arch=[]))
     path = run_training(settings, progress=False, log=logs.append)
@@ -708,7 +711,7 @@ def test_records_refuse_another_checkpoint_file_of_the_same_run(trained, tmp_pat
     out = tmp_path / "eval"
 
     def evaluate(checkpoint, episodes=2):
-        return main(["evaluate", "--task", "pole", "--agent", "sac-cirl", "--encoder", "scene", "--text-encoder",
+        return main(["evaluate", "--task", "pole", "--agent", "dagger", "--encoder", "scene", "--text-encoder",
                      "hashing", "--episodes", str(episodes), "--out", str(out), "--quiet", "--checkpoint", checkpoint])
 
     assert evaluate(path) == 0
@@ -744,17 +747,17 @@ def test_evaluate_uses_a_shipped_checkpoint_only_for_its_own_configuration(train
 
     settings, path = trained
     monkeypatch.setattr(checkpoints, "SHIPPED_DIR", tmp_path / "shipped")
-    shipped = train.export_checkpoint(path, tmp_path / "shipped" / settings.run_dir().name)
+    shipped = train.export_checkpoint(path, tmp_path / "shipped" / "dagger" / settings.run_name())
     steps = train.read_sidecar(shipped)["steps_done"]  # 300, or more once the resume test has extended the run
     assert train.shipped_checkpoint(settings, steps) == shipped
-    # trained with other hyper-parameters than baselines/sac-cirl.toml's: not used for the toml's settings
+    # trained with other hyper-parameters than baselines/dagger.toml's: not used for the toml's settings
     assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "hyper": {}}), steps) is None
     real = config.load_baseline
     monkeypatch.setattr(config, "load_baseline", lambda *a: {**real(*a), "hyper": {**real(*a)["hyper"], **TINY}})
     assert train.shipped_checkpoint(settings, steps + 100) is None  # another budget
     assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "seed": 1}), steps) is None
     assert train.shipped_checkpoint(train.TrainSettings(**{**settings.__dict__, "imitation": False}), steps) is None
-    config = EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", budget=steps,
+    config = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", budget=steps,
                         episodes=2, out=str(tmp_path / "ev"))
     frame = evaluate(config, progress=False, log=lambda m: None)
     assert set(frame["checkpoint"]) == {str(shipped)} and not (tmp_path / "ev" / "checkpoints").exists()
@@ -763,16 +766,19 @@ def test_evaluate_uses_a_shipped_checkpoint_only_for_its_own_configuration(train
 def test_demo_evaluates_shipped_checkpoints_and_never_trains(tmp_path, monkeypatch, capsys):
     import sgbench.train as train
     import sgbench.training.checkpoints as checkpoints
-    from sgbench.cli import main
+    from sgbench.cli import build_parser, main
 
     monkeypatch.setattr(checkpoints, "SHIPPED_DIR", tmp_path / "nothing-shipped")
-    assert train.shipped_seeds("pole") == []
+    assert train.shipped_seeds("pole", agent="dagger") == []
     out = tmp_path / "demo"
-    assert main(["demo", "--agents", "oracle", "sac-cirl", "--episodes", "2", "--workers", "1", "--out", str(out),
-                 "--quiet"]) == 0
+    assert main(["demo", "--agents", "oracle", "dagger", "sac-cirl", "--episodes", "2", "--workers", "1", "--out",
+                 str(out), "--quiet"]) == 0
     printed = capsys.readouterr().out
-    assert "sac-cirl: no checkpoint shipped for 'pole'" in printed and "skipped" in printed
-    assert (out / "oracle" / "records.sqlite").exists() and not (out / "sac-cirl").exists()
+    for agent in ("dagger", "sac-cirl"):
+        assert f"{agent}: no checkpoint shipped for 'pole' in baselines/checkpoints/{agent}/" in printed
+        assert not (out / agent).exists()
+    assert "skipped" in printed and (out / "oracle" / "records.sqlite").exists()
+    assert build_parser().parse_args(["demo"]).agents == ["oracle", "random", "dagger"]
 
 
 def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained, tmp_path):
@@ -780,12 +786,12 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
     from sgbench.leaderboard import load_records, write_leaderboard
 
     _, path = trained
-    evaluate(EvalConfig(task="pole", agent="sac-cirl", encoder="scene", text_encoder="hashing", checkpoint=path,
+    evaluate(EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", checkpoint=path,
                         episodes=2, out=str(tmp_path / "ev")), progress=False, log=lambda m: None)
     written = write_leaderboard(load_records([tmp_path / "ev"]), tmp_path / "board")
-    figure = tmp_path / "board" / "training" / "pole-state-sac-cirl-ground-truth-scene.png"
+    figure = tmp_path / "board" / "training" / "pole-state-dagger-ground-truth-scene.png"
     assert figure in written and figure.stat().st_size > 10_000
-    assert "training/pole-state-sac-cirl-ground-truth-scene.png" in (tmp_path / "board" / "README.md").read_text()
+    assert "training/pole-state-dagger-ground-truth-scene.png" in (tmp_path / "board" / "README.md").read_text()
 
 
 @pytest.mark.parametrize("bad, word", [({"bc_steps": 0}, "bc_steps"), ({"bc_batch_size": -1}, "bc_batch_size"),
@@ -802,7 +808,7 @@ def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained,
 def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, bad, word):
     from sgbench.train import TrainSettings, run_training
 
-    settings = TrainSettings(task="pole", text_encoder="hashing", budget=50, out=str(tmp_path), hyper=bad)
+    settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=50, out=str(tmp_path), hyper=bad)
     with pytest.raises(ValueError, match=word):
         run_training(settings, progress=False, log=lambda m: None)
     assert not any(tmp_path.iterdir())
@@ -811,22 +817,22 @@ def test_bad_cloning_settings_are_refused_before_anything_is_written(tmp_path, b
 def test_the_curriculum_default_is_the_baseline_files_and_the_flags_override_it(monkeypatch, tmp_path):
     import sgbench.train as train
     import sgbench.training.config as config
-    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.agents.dagger import DaggerAgent
     from sgbench.cli import build_parser
 
     real = config.load_baseline
     for standard in (True, False):
         monkeypatch.setattr(config, "load_baseline", lambda *a, s=standard: {**real(*a), "train": {"curriculum": s}})
-        assert train.TrainSettings(task="pole").curriculum is standard
+        assert train.TrainSettings(agent="dagger", task="pole").curriculum is standard
         for flags, want in (([], standard), (["--curriculum"], True), (["--no-curriculum"], False)):
             args = build_parser().parse_args(["train", "--task", "pole", *flags])
             assert args.curriculum in (None, True, False)
-            assert train.TrainSettings(task="pole", curriculum=args.curriculum).curriculum is want, flags
+            assert train.TrainSettings(agent="dagger", task="pole", curriculum=args.curriculum).curriculum is want, flags
         # a checkpoint's records name its curriculum only where it is not the standard one
         meta = {"seed": 0, "budget": 10, "curriculum": True, "imitation": True, "shaping": True, "hyper": {}}
         (tmp_path / "m.zip").write_bytes(b"")
         (tmp_path / "m.json").write_text(__import__("json").dumps(meta))
-        settings = SacCirlAgent.checkpoint_run(tmp_path / "m.zip")[2]
+        settings = DaggerAgent.checkpoint_run(tmp_path / "m.zip")[2]
         assert ("curriculum" in settings) is (not standard) and settings.get("curriculum", True) is True
     with pytest.raises(ValueError, match="curriculm"):
         bad = tmp_path / "bad.toml"
@@ -839,9 +845,172 @@ def test_the_curriculum_default_is_the_baseline_files_and_the_flags_override_it(
 def test_the_shipped_checkpoints_fit_todays_standard_and_load():
     from sgbench.train import CirlSAC, SceneGraphReplayBuffer, TrainSettings, shipped_checkpoint, shipped_seeds, standard_budget
 
-    # a change of baselines/sac-cirl.toml that the shipped checkpoints were not trained under makes the demo skip them
-    assert {task: shipped_seeds(task) for task in ("pole", "two-wall", "random-chairs")} == \
+    # a change of baselines/dagger.toml that the shipped checkpoints were not trained under makes the demo skip them
+    assert {task: shipped_seeds(task, agent="dagger") for task in ("pole", "two-wall", "random-chairs")} == \
         {"pole": [0, 1, 2], "two-wall": [0, 1, 2], "random-chairs": [0, 1, 2]}
-    path = shipped_checkpoint(TrainSettings(task="pole", seed=0), standard_budget("pole"))
+    path = shipped_checkpoint(TrainSettings(agent="dagger", task="pole", seed=0), standard_budget("pole", "dagger"))
+    assert path.parent.parent.name == "dagger"  # baselines/checkpoints/dagger/<run>/model.zip
     model = CirlSAC.load(path, device="cpu")  # its pickles name the classes where they lived when it was written
     assert model.replay_buffer_class is SceneGraphReplayBuffer and model.actor is not None
+
+
+# ---------------------------------------------------------------------------- two agents: sac-cirl and dagger
+SMALL = ["--hyper", "learning_starts=50", "--hyper", "net_arch=[32,32]", "--hyper", "batch_size=32",
+         "--hyper", "buffer_size=5000"]
+"""A tiny training of either agent (sac-cirl's SB3-default networks and batch are slow for a test)."""
+DAGGER_SMALL = SMALL + ["--hyper", "distill_steps=40", "--hyper", "distill_net_arch=[32,32]"]
+
+
+@pytest.fixture(scope="module")
+def both_trained(tmp_path_factory):
+    """One tiny training of each agent by ``sgbench train``, in one --out folder: {agent: checkpoint}."""
+    from sgbench.cli import main
+
+    out = tmp_path_factory.mktemp("both")
+    paths = {}
+    for agent, extra in (("sac-cirl", SMALL), ("dagger", DAGGER_SMALL)):
+        assert main(["train", "--agent", agent, "--task", "pole", "--text-encoder", "hashing", "--budget", "200",
+                     "--out", str(out), "--quiet", *extra]) == 0
+        paths[agent] = out / f"{agent}-pole-ground-truth-scene-state-seed0" / "model.zip"
+        assert paths[agent].exists()
+    return paths
+
+
+def test_list_agents_shows_sac_cirl_and_dagger(capsys):
+    from sgbench.cli import main
+
+    assert main(["list", "agents"]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line.strip()}
+    assert "paper's method" in rows["sac-cirl"] and "DAgger" in rows["dagger"]
+
+
+def test_sac_cirl_resolves_to_the_papers_settings_and_dagger_to_its_recipe():
+    import inspect
+
+    from stable_baselines3 import SAC
+
+    from sgbench.cli import build_parser
+    from sgbench.training.config import TrainSettings, graph_encoder_options, resolve_hyper
+
+    args = build_parser().parse_args(["train", "--task", "pole"])
+    assert args.agent == "sac-cirl"  # the default of sgbench train: the paper's method
+    paper = TrainSettings(task="pole", curriculum=args.curriculum, imitation=args.imitation, shaping=args.shaping)
+    hyper, _ = resolve_hyper(paper)
+    assert (paper.agent, paper.curriculum, paper.imitation, paper.shaping) == ("sac-cirl", True, True, False)
+    assert hyper["bc_weight"] == 0 and hyper["distill_steps"] == 0 and hyper["expert_labels"] == "demos"
+    assert hyper["imitation_share"] == 0.3 and hyper["demo_starts"] == "level" and hyper["action_map"] == "paper"
+    assert hyper["graph_frame"] == "map" and hyper["actor_net_arch"] == []
+    # where the paper is silent: stable-baselines3's own SAC defaults (the paper gives no gamma either)
+    defaults = {k: p.default for k, p in inspect.signature(SAC.__init__).parameters.items()}
+    for key in ("learning_rate", "buffer_size", "learning_starts", "batch_size", "tau", "gamma", "train_freq",
+                "gradient_steps", "ent_coef", "target_entropy"):
+        assert hyper[key] == defaults[key], key
+    assert hyper["net_arch"] == [256, 256]  # SB3's SAC policy default
+    for encoder, frame in (("scene", "map"), ("target", "map"), ("none", None), ("attention", None)):
+        options = graph_encoder_options(TrainSettings(task="pole", encoder=encoder), hyper)
+        assert options.get("frame") == frame, encoder
+    assert graph_encoder_options(TrainSettings(task="pole", encoder_options={"frame": "robot"}), hyper) == \
+        {"frame": "robot"}  # an explicit option wins
+    # dagger: the recipe that carried the name sac-cirl until 2026-12-16
+    dagger = TrainSettings(task="pole", agent="dagger")
+    hyper, _ = resolve_hyper(dagger)
+    assert (dagger.curriculum, dagger.imitation, dagger.shaping) == (False, True, True)
+    assert hyper["bc_weight"] == 1.0 and hyper["expert_labels"] == "all" and hyper["distill_steps"] == 20000
+    assert hyper["distill_whiten"] and hyper["gamma"] == 0.95 and hyper["graph_frame"] == "robot"
+    # both files have the same keys: each switch is an ablation of either agent
+    assert set(resolve_hyper(paper)[0]) == set(hyper)
+    with pytest.raises(ValueError, match="unknown trained agent"):
+        TrainSettings(task="pole", agent="sac")
+
+
+def test_a_tiny_training_of_each_agent_evaluates_under_its_own_name(both_trained, tmp_path):
+    from sgbench.cli import main
+    from sgbench.leaderboard import load_records
+    from sgbench.train import CirlSAC, read_sidecar
+
+    sac, dagger = both_trained["sac-cirl"], both_trained["dagger"]
+    assert sac.parent != dagger.parent  # one configuration, two agents: two folders
+    meta = read_sidecar(sac)
+    assert meta["agent"] == "sac-cirl" and meta["curriculum"] and not meta["shaping"] and meta["imitation"]
+    assert meta["hyper"]["bc_weight"] == 0 and meta["hyper"]["distill_steps"] == 0 and "distill_s" not in meta
+    assert meta["hyper"]["graph_frame"] == "map" and meta["encoder_options"] == {}
+    assert CirlSAC.load(sac, device="cpu").actor.features_extractor.graph_encoder.frame == "map"
+    rows = list(csv.DictReader((sac.parent / "episodes.csv").open()))
+    assert rows and all(r["level_R"] not in ("", "nan") for r in rows)  # the curriculum's level, every episode
+    meta = read_sidecar(dagger)
+    assert meta["agent"] == "dagger" and not meta["curriculum"] and meta["shaping"] and "distill_s" in meta
+    assert CirlSAC.load(dagger, device="cpu").actor.features_extractor.graph_encoder.frame == "robot"
+    out = tmp_path / "eval"
+    for agent, path in both_trained.items():
+        assert main(["evaluate", "--task", "pole", "--agent", agent, "--encoder", "scene", "--text-encoder",
+                     "hashing", "--checkpoint", str(path), "--episodes", "2", "--out", str(out), "--quiet"]) == 0
+    frame = load_records([out])
+    assert sorted(frame["agent"].unique()) == ["dagger", "sac-cirl"]
+    options = {agent: json.loads(g["agent_options"].iloc[0]) for agent, g in frame.groupby("agent")}
+    # the settings that differ from each agent's own standard: the tiny sizes only, no switch
+    assert set(options["sac-cirl"]) == {"learning_starts", "net_arch", "batch_size", "buffer_size"}
+    assert set(options["dagger"]) == set(options["sac-cirl"]) | {"distill_steps", "distill_net_arch"}
+
+
+def test_a_checkpoint_of_one_agent_is_refused_as_the_others(both_trained, tmp_path, capsys):
+    import shutil
+
+    from sgbench.agents.dagger import DaggerAgent
+    from sgbench.agents.sac_cirl import SacCirlAgent
+    from sgbench.cli import main
+    from sgbench.evaluate import EvalConfig
+    from sgbench.sim.gym_env import NavigationGymEnv
+    from sgbench.wrappers import SceneGraphObservation
+
+    for agent, other in (("sac-cirl", "dagger"), ("dagger", "sac-cirl")):
+        out = tmp_path / f"as-{other}"
+        assert main(["evaluate", "--task", "pole", "--agent", other, "--encoder", "scene", "--text-encoder", "hashing",
+                     "--checkpoint", str(both_trained[agent]), "--episodes", "2", "--out", str(out), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert f"trained by agent {agent!r}, not {other!r}" in err and f"--agent {agent}" in err
+        assert not out.exists()
+    env = SceneGraphObservation(NavigationGymEnv("pole", text_encoder="hashing"))
+    with pytest.raises(ValueError, match="trained by agent 'dagger'"):
+        SacCirlAgent(env, checkpoint=str(both_trained["dagger"]), encoder="scene")
+    with pytest.raises(ValueError, match="trained by agent 'sac-cirl'"):
+        DaggerAgent(env, checkpoint=str(both_trained["sac-cirl"]), encoder="scene")
+    env.close()
+    # a sidecar from before the split says "sac-cirl" and predates graph_frame: dagger's code trained it
+    legacy = tmp_path / "legacy" / "model.zip"
+    legacy.parent.mkdir()
+    shutil.copy(both_trained["dagger"], legacy)
+    meta = json.loads(both_trained["dagger"].with_suffix(".json").read_text())
+    meta["agent"] = "sac-cirl"
+    del meta["hyper"]["graph_frame"]
+    legacy.with_suffix(".json").write_text(json.dumps(meta))
+    config = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", checkpoint=str(legacy))
+    DaggerAgent.check_checkpoint(legacy, config)
+    assert DaggerAgent.checkpoint_run(legacy)[2] == DaggerAgent.checkpoint_run(both_trained["dagger"])[2]
+    with pytest.raises(ValueError, match="trained by agent 'dagger'"):
+        SacCirlAgent.check_checkpoint(legacy, EvalConfig(**{**config.__dict__, "agent": "sac-cirl"}))
+
+
+def test_the_shipped_checkpoints_are_daggers_only():
+    from sgbench.train import shipped_seeds
+
+    assert shipped_seeds("pole", agent="dagger") == [0, 1, 2]
+    assert shipped_seeds("pole", agent="sac-cirl") == []  # none ships for the paper's method yet
+
+
+@pytest.mark.parametrize("agent, task, extra", [("dagger", "two-wall", DAGGER_SMALL), ("sac-cirl", "pole", SMALL)])
+def test_both_agents_train_on_protocol_2_layouts(tmp_path, agent, task, extra):
+    from sgbench.cli import main
+    from sgbench.train import read_sidecar
+
+    out = tmp_path / "v2"
+    assert main(["train", "--agent", agent, "--task", task, "--protocol", "2", "--text-encoder", "hashing",
+                 "--budget", "120", "--out", str(out), "--quiet", *extra]) == 0
+    path = out / f"{agent}-{task}-ground-truth-scene-state-v2-seed0" / "model.zip"
+    meta = read_sidecar(path)
+    assert meta["agent"] == agent and meta["protocol"] == "2" and meta["protocol_version"] == "2"
+    assert main(["evaluate", "--task", task, "--agent", agent, "--protocol", "2", "--split", "val", "--encoder",
+                 "scene", "--text-encoder", "hashing", "--checkpoint", str(path), "--episodes", "2", "--out",
+                 str(tmp_path / "eval"), "--quiet"]) == 0
+    # a v2 checkpoint is not one of the paper's scenes
+    assert main(["evaluate", "--task", task, "--agent", agent, "--encoder", "scene", "--text-encoder", "hashing",
+                 "--checkpoint", str(path), "--episodes", "2", "--out", str(tmp_path / "v1"), "--quiet"]) == 2

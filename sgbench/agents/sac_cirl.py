@@ -1,4 +1,5 @@
-"""SGN-CIRL: SAC over scene-graph features, trained with the curriculum and imitation episodes."""
+"""SAC over scene-graph features: ``sac-cirl`` (SGN-CIRL, the paper's method) and, on the same code,
+``dagger`` (:mod:`sgbench.agents.dagger`, the imitation recipe); each reads its own baseline file."""
 
 from __future__ import annotations
 
@@ -11,48 +12,44 @@ TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share", "shaping")
 """``agent_options`` keys that only training reads (``--agent-opt curriculum=false``)."""
 
 
-def _settings(config, seed: int, budget: int | None, out_dir):
+def _switch(options: dict, key: str):
+    return None if options.get(key) is None else bool(options[key])
+
+
+def _settings(config, seed: int, budget: int | None, out_dir, agent: str = "sac-cirl"):
     from sgbench.training.config import TrainSettings
 
     options = dict(config.agent_options or {})
-    _check_train_options(options)
+    _check_train_options(options, agent)
     return TrainSettings(task=config.task, builder=config.builder, builder_options=dict(config.builder_options),
                          encoder=config.encoder, encoder_options=dict(config.encoder_options),
                          text_encoder=config.text_encoder, track=config.track, seed=int(seed), budget=budget,
-                         out=str(out_dir),
-                         curriculum=None if options.get("curriculum") is None else bool(options["curriculum"]),
-                         imitation=bool(options.get("imitation", True)),
-                         imitation_share=options.get("imitation_share"), shaping=bool(options.get("shaping", True)),
-                         hyper=dict(getattr(config, "hyper", None) or {}),
-                         protocol=int(getattr(config, "protocol", 1)))
+                         out=str(out_dir), curriculum=_switch(options, "curriculum"),
+                         imitation=_switch(options, "imitation"), imitation_share=options.get("imitation_share"),
+                         shaping=_switch(options, "shaping"), hyper=dict(getattr(config, "hyper", None) or {}),
+                         protocol=int(getattr(config, "protocol", 1)), agent=agent)
 
 
-def _check_train_options(options: dict) -> None:
+def _check_train_options(options: dict, agent: str = "sac-cirl") -> None:
     unknown = sorted(set(options) - set(TRAIN_OPTIONS))
     if not unknown:
         return
     from sgbench.training.config import load_baseline
 
-    hyper = [k for k in unknown if k in load_baseline()["hyper"]]
+    hyper = [k for k in unknown if k in load_baseline(agent)["hyper"]]
     hint = (f"; {', '.join(hyper)} {'is a' if len(hyper) == 1 else 'are'} training hyper-parameter"
             f"{'' if len(hyper) == 1 else 's'}: pass --hyper {hyper[0]}=VALUE") if hyper else ""
-    raise ValueError(f"sac-cirl: unknown --agent-opt {', '.join(unknown)}; its options: {', '.join(TRAIN_OPTIONS)}"
+    raise ValueError(f"{agent}: unknown --agent-opt {', '.join(unknown)}; its options: {', '.join(TRAIN_OPTIONS)}"
                      f"{hint}")
 
 
-@register_agent("sac-cirl")
-class SacCirlAgent:
-    """SGN-CIRL (the paper's method): SAC on scene-graph features with imitation and, as a switch, the curriculum.
+class SacAgent:
+    """What ``sac-cirl`` and ``dagger`` share: a CirlSAC checkpoint of the agent ``name``, trained by
+    :func:`sgbench.training.run.run_training` under ``baselines/<name>.toml``.
 
-    SAC over [velocity, pose, command, graph encoder output], trained with 30%
-    control-module (oracle) demonstrations in the replay buffer, the control module's labels
-    of the policy's own steps, and an actor distilled from those labels after the budget
-    (the standard of ``baselines/sac-cirl.toml``; the paper's (R, phi) curriculum is
-    ``--curriculum``).
-
-    Acting is the deterministic ``model.predict`` of a checkpoint written by
-    :func:`sgbench.training.run.run_training` (``sgbench train``); the checkpoint's JSON sidecar
-    names the task, track, builder, encoder and text encoder it was trained for.
+    Acting is the deterministic ``model.predict`` of the checkpoint; its JSON sidecar names the
+    agent, task, track, builder, encoder and text encoder it was trained for, and a checkpoint
+    of the other agent is refused.
 
     :param env: the env, wrapped in :class:`sgbench.wrappers.SceneGraphObservation`.
     :param checkpoint: the ``.zip`` to load (required).
@@ -60,19 +57,23 @@ class SacCirlAgent:
     :param encoder_options: its options.
     """
 
+    name = ""
     uses_graph = True
     trainable = True
 
     def __init__(self, env, seed: int = 0, checkpoint: str | None = None, encoder: str = "scene",
                  encoder_options: dict | None = None, **train_options):
-        from sgbench.training.checkpoints import read_sidecar
+        from sgbench.training.checkpoints import checkpoint_agent, read_sidecar
         from sgbench.training.cirl_sac import CirlSAC
         from sgbench.training.config import HYPER_ADDED
 
         if checkpoint is None:
-            raise ValueError("sac-cirl needs a checkpoint (train one with `sgbench train`)")
-        _check_train_options(train_options)
+            raise ValueError(f"{self.name} needs a checkpoint (train one with `sgbench train --agent {self.name}`)")
+        _check_train_options(train_options, self.name)
         meta = read_sidecar(checkpoint)
+        if checkpoint_agent(meta) != self.name:
+            raise ValueError(f"checkpoint {checkpoint} was trained by agent {checkpoint_agent(meta)!r}, not "
+                             f"{self.name!r}: evaluate it with --agent {checkpoint_agent(meta)}")
         if meta.get("encoder") != encoder or meta.get("encoder_options", {}) != dict(encoder_options or {}):
             raise ValueError(f"checkpoint {checkpoint} was trained for encoder {meta.get('encoder')!r} "
                              f"{meta.get('encoder_options')}, not {encoder!r} {encoder_options or {}}")
@@ -93,23 +94,23 @@ class SacCirlAgent:
     def standard_budget(cls, task: str) -> int:
         from sgbench.training.config import standard_budget
 
-        return standard_budget(task)
+        return standard_budget(task, cls.name)
 
     @classmethod
     def check_options(cls, config) -> None:
         """``--agent-opt`` and ``--hyper`` checked before anything is written or trained."""
         from sgbench.training.config import resolve_hyper
 
-        resolve_hyper(_settings(config, 0, None, "."))
+        resolve_hyper(_settings(config, 0, None, ".", cls.name))
 
     @classmethod
     def train(cls, config, seed: int, budget: int, out_dir, progress: bool = True) -> str:
-        """The shipped checkpoint of ``baselines/checkpoints/`` for this configuration, seed and
+        """The shipped checkpoint of ``baselines/checkpoints/<agent>/`` for this configuration, seed and
         budget if there is one (unless ``config.retrain``), else a new (or resumed) training run."""
         from sgbench.training.checkpoints import shipped_checkpoint
         from sgbench.training.run import run_training
 
-        settings = _settings(config, seed, budget, out_dir)
+        settings = _settings(config, seed, budget, out_dir, cls.name)
         shipped = None if getattr(config, "retrain", False) else shipped_checkpoint(settings, budget)
         if shipped is not None:
             print(f"using the shipped checkpoint {shipped} (pass --retrain to train anew)")
@@ -121,20 +122,20 @@ class SacCirlAgent:
         """What a record of this checkpoint must say: (training seed, training budget, settings).
 
         The settings are those in which the checkpoint's training differs from the standard
-        ones of ``baselines/sac-cirl.toml``: ``[hyper]`` values, and ``curriculum``,
-        ``imitation`` or ``shaping`` where they differ from the standard switches (``[train]``;
-        imitation and shaping on). A checkpoint of the standard settings gives ``{}``, so its
+        ones of the agent's baseline file (``baselines/<agent>.toml``): ``[hyper]`` values, and
+        ``curriculum``, ``imitation`` or ``shaping`` where they differ from its standard
+        switches (``[train]``). A checkpoint of the standard settings gives ``{}``, so its
         records are the standard configuration's; any other is a configuration of its own on
-        the leaderboard, e.g. ``sac-cirl (curriculum=true, expert_labels="demos", ...)``.
+        the leaderboard, e.g. ``dagger (curriculum=true, expert_labels="demos", ...)``.
         """
         from sgbench.training.checkpoints import read_sidecar
         from sgbench.training.config import HYPER_ADDED, load_baseline, standard_switches
 
         meta = read_sidecar(path)
-        standard = dict(HYPER_ADDED, **load_baseline()["hyper"])
+        standard = dict(HYPER_ADDED, **load_baseline(cls.name)["hyper"])
         hyper = dict(HYPER_ADDED, **meta.get("hyper", {}))
         settings = {k: hyper[k] for k in sorted(standard) if k in hyper and hyper[k] != standard[k]}
-        switches = dict(standard_switches(), imitation=True, shaping=True)
+        switches = standard_switches(cls.name)
         settings.update({k: meta[k] for k in ("curriculum", "imitation", "shaping")
                          if k in meta and meta[k] != switches[k]})
         return int(meta["seed"]), int(meta["budget"]), settings
@@ -154,7 +155,7 @@ class SacCirlAgent:
         if bad is not None:
             raise ValueError(f"checkpoint {path} is truncated or corrupt ({bad}); train it again (--retrain) or "
                              f"give another --checkpoint")
-        check_identity(meta, _settings(config, 0, None, ".").identity(), f"checkpoint {path}")
+        check_identity(meta, _settings(config, 0, None, ".", cls.name).identity(), f"checkpoint {path}")
 
     def reset(self, obs, info) -> None:
         pass
@@ -163,3 +164,17 @@ class SacCirlAgent:
         keys = self.model.observation_space.spaces
         action, _ = self.model.predict({k: obs[k] for k in keys}, deterministic=True)
         return to_task(self.action_map, np.asarray(action, dtype=np.float32).reshape(2))
+
+
+@register_agent("sac-cirl")
+class SacCirlAgent(SacAgent):
+    """SGN-CIRL, the paper's method: SB3 SAC with the (R, phi) curriculum and 30% control-module episodes.
+
+    SAC (SB3's defaults where the paper is silent) over [velocity, pose, command, graph
+    encoder output with centres in the map frame], trained on the paper's reward with the
+    paper's curriculum and the control module's (oracle's) episodes in the one replay buffer:
+    no cloning loss, no expert labels of the policy's steps, no distillation. Its standard
+    and every remaining difference from the paper: ``baselines/sac-cirl.toml``.
+    """
+
+    name = "sac-cirl"

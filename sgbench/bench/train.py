@@ -1,6 +1,6 @@
-"""``sgbench bench train``: sac-cirl training steps/s, where the time goes, and a bare SB3 SAC beside it.
+"""``sgbench bench train``: dagger or sac-cirl training steps/s, where the time goes, and a bare SB3 SAC beside it.
 
-Runs a short sac-cirl training (the standard settings of ``baselines/sac-cirl.toml``,
+Runs a short training of the agent (the standard settings of ``baselines/<agent>.toml``,
 with ``learning_starts`` lowered so that nearly every measured step trains) and times its
 parts by wrapping the callables that do them: environment steps (simulation, graph
 observation, imitation, shaping, curriculum), SAC gradient steps (``SAC.train``: sampling
@@ -50,8 +50,8 @@ class _FreeEnv(gym.Env):
 
 
 def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, text_encoder: str | None = None,
-                learning_starts: int = 200, hyper: dict | None = None, progress=print) -> dict:
-    """Steps/s of sac-cirl training and of the bare SB3 SAC, and sac-cirl's time split (shares of wall time)."""
+                learning_starts: int = 200, hyper: dict | None = None, progress=print, agent: str = "dagger") -> dict:
+    """Steps/s of the agent's training and of the bare SB3 SAC, and the agent's time split (shares of wall time)."""
     import torch
     from stable_baselines3 import SAC
 
@@ -66,7 +66,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
     settings = TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
                              budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
-                                                               checkpoint_every=10 * steps))
+                                                               checkpoint_every=10 * steps), agent=agent)
     hyper, _ = resolve_hyper(settings)
     totals: dict[str, float] = defaultdict(float)
     real = (CirlSAC.train, CirlSAC._behaviour_cloning_step, training_run.make_env, OracleAgent.label)
@@ -84,7 +84,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         CirlSAC._behaviour_cloning_step = timed(real[1], "bc_update", totals)
         training_run.make_env = timed_make_env
         OracleAgent.label = timed(real[3], "expert_labels", totals)
-        progress(f"sac-cirl: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
+        progress(f"{agent}: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
         t0 = time.perf_counter()
         path = training_run.run_training(settings, progress=False, log=lambda m: None)
         wall = time.perf_counter() - t0

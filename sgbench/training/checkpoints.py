@@ -1,4 +1,5 @@
-"""sac-cirl checkpoints: sidecars, the identity a checkpoint must match, export and the shipped ones."""
+"""Checkpoints of the SAC-based agents (sac-cirl, dagger): sidecars, the identity a checkpoint must
+match (its agent first), export and the shipped ones."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from sgbench.training.cirl_sac import CirlSAC
-from sgbench.training.config import BASELINE_FILE, HYPER_ADDED, TrainSettings, resolve_hyper, standard_budget
+from sgbench.training.config import (BASELINES_DIR, DEFAULT_AGENT, HYPER_ADDED, TrainSettings, resolve_hyper,
+                                     standard_budget)
 
 CHECKPOINT_VERSION = 1
 """The sidecar format this sgbench reads and writes (``checkpoint_version``)."""
@@ -54,7 +56,7 @@ def read_sidecar(checkpoint: str | Path) -> dict:
     if not Path(checkpoint).exists():
         raise FileNotFoundError(f"checkpoint {checkpoint} does not exist")
     if not path.exists():
-        raise ValueError(f"checkpoint {checkpoint} has no sidecar {path.name}: not a sac-cirl checkpoint")
+        raise ValueError(f"checkpoint {checkpoint} has no sidecar {path.name}: not a sac-cirl or dagger checkpoint")
     try:
         meta = json.loads(path.read_text())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -66,7 +68,24 @@ def read_sidecar(checkpoint: str | Path) -> dict:
     return meta
 
 
+def checkpoint_agent(meta: dict) -> str | None:
+    """The agent that trained a checkpoint (its sidecar's ``agent``).
+
+    Before the split into ``sac-cirl`` and ``dagger`` every sidecar said ``sac-cirl`` and every
+    checkpoint was trained by the code that is now ``dagger``'s (its recipe, or one of its
+    ablations such as the earlier "paper's reading": shaping, gamma 0.95, a cloning loss). Those
+    sidecars are told apart by their ``[hyper]`` table, which predates ``graph_frame``: they are
+    ``dagger``'s."""
+    agent = meta.get("agent")
+    if agent in (None, "sac-cirl") and "graph_frame" not in (meta.get("hyper") or {}):
+        return "dagger"
+    return agent
+
+
 def check_identity(meta: dict, expected: dict, where: str) -> None:
+    if "agent" in expected and checkpoint_agent(meta) != expected["agent"]:
+        raise ValueError(f"{where} was trained by agent {checkpoint_agent(meta)!r}, not {expected['agent']!r}: "
+                         f"evaluate it with --agent {checkpoint_agent(meta)}, or train one for {expected['agent']}")
     if meta.get("checkpoint_version") != CHECKPOINT_VERSION:
         raise ValueError(f"{where}: checkpoint format version {meta.get('checkpoint_version')!r}, "
                          f"this sgbench reads {CHECKPOINT_VERSION}")
@@ -74,6 +93,8 @@ def check_identity(meta: dict, expected: dict, where: str) -> None:
         raise ValueError(f"{where} was trained on protocol {meta.get('protocol', '1')}'s scenes, but this run uses "
                          f"protocol {expected.get('protocol', '1')} (--protocol)")
     for key, want in expected.items():
+        if key == "agent":
+            continue
         got = meta.get(key)
         if got != want:
             raise ValueError(f"{where} was trained for {key} {got!r}, but this run uses {key} {want!r}")
@@ -86,8 +107,8 @@ def save_checkpoint(model, path: Path, meta: dict) -> Path:
     return path
 
 
-SHIPPED_DIR = BASELINE_FILE.parent / "checkpoints"
-"""Where the repository ships trained checkpoints (``baselines/checkpoints/<run name>/model.zip``)."""
+SHIPPED_DIR = BASELINES_DIR / "checkpoints"
+"""Where the repository ships trained checkpoints (``baselines/checkpoints/<agent>/<run name>/model.zip``)."""
 
 
 def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
@@ -125,12 +146,13 @@ def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
 def shipped_checkpoint(settings: TrainSettings, budget: int) -> Path | None:
     """The checkpoint shipped in :data:`SHIPPED_DIR` for these settings and budget, or None.
 
-    It must have been trained with the same identity (task, track, builder, encoder, text
-    encoder and their options), seed, switches, number of steps and the hyper-parameters
-    and curriculum of today's ``baselines/sac-cirl.toml``: a checkpoint made under other
-    settings is not used.
+    It lies in its agent's folder (``baselines/checkpoints/<agent>/<run name>/``) and must have
+    been trained by that agent with the same identity (task, track, builder, encoder, text
+    encoder and their options), seed, switches, number of steps and the hyper-parameters and
+    curriculum of the agent's baseline file today: a checkpoint made under other settings is
+    not used.
     """
-    path = SHIPPED_DIR / settings.run_dir().name / "model.zip"
+    path = SHIPPED_DIR / settings.agent / settings.run_name() / "model.zip"
     if not path.exists():
         return None
     meta = read_sidecar(path)
@@ -146,11 +168,14 @@ def shipped_checkpoint(settings: TrainSettings, budget: int) -> Path | None:
     return path if same else None
 
 
-def shipped_seeds(task: str, builder: str = "ground-truth", encoder: str = "scene", max_seed: int = 10) -> list[int]:
-    """The seeds (of 0 .. max_seed - 1) with a usable shipped checkpoint for (task, builder, encoder) at the standard budget."""
-    budget = standard_budget(task)
+def shipped_seeds(task: str, builder: str = "ground-truth", encoder: str = "scene", max_seed: int = 10,
+                  agent: str = DEFAULT_AGENT) -> list[int]:
+    """The seeds (of 0 .. max_seed - 1) with a usable shipped checkpoint of ``agent`` for (task, builder,
+    encoder) at its standard budget."""
+    budget = standard_budget(task, agent)
     return [seed for seed in range(max_seed)
-            if shipped_checkpoint(TrainSettings(task=task, builder=builder, encoder=encoder, seed=seed), budget)]
+            if shipped_checkpoint(TrainSettings(task=task, builder=builder, encoder=encoder, seed=seed, agent=agent),
+                                  budget)]
 
 
 def rng_state() -> dict:

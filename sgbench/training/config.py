@@ -1,8 +1,12 @@
-"""The sac-cirl standard (``baselines/sac-cirl.toml``) and one run's settings.
+"""The standards of the SAC-based agents (``baselines/<agent>.toml``) and one run's settings.
 
-:class:`TrainSettings` names a run (task, builder, encoder, track, seed, switches and
-overrides); :func:`resolve_hyper` merges its overrides into the baseline file's ``[hyper]``
-and ``[curriculum]`` tables and checks them before any file is written.
+Two agents share this training code, each with its own baseline file: ``sac-cirl``
+(``baselines/sac-cirl.toml``: the paper's method as closely as these machines allow) and
+``dagger`` (``baselines/dagger.toml``: the strong imitation recipe, DAgger labels from the
+planner, a cloning loss and a distilled actor). :class:`TrainSettings` names a run (agent,
+task, builder, encoder, track, seed, switches and overrides); :func:`resolve_hyper` merges
+its overrides into its agent's ``[hyper]`` and ``[curriculum]`` tables and checks them
+before any file is written.
 """
 
 from __future__ import annotations
@@ -14,16 +18,35 @@ from sgbench.curriculum import CurriculumConfig
 from sgbench.sim.spec import tomllib
 from sgbench.text import DEFAULT_TEXT_ENCODER
 
-BASELINE_FILE = Path(__file__).resolve().parents[2] / "baselines" / "sac-cirl.toml"
+BASELINES_DIR = Path(__file__).resolve().parents[2] / "baselines"
+BASELINE_FILES = {"sac-cirl": BASELINES_DIR / "sac-cirl.toml", "dagger": BASELINES_DIR / "dagger.toml"}
+"""Each trained agent's baseline file (standard switches, hyper-parameters, curriculum, budgets)."""
+TRAINED_AGENTS = tuple(BASELINE_FILES)
+DEFAULT_AGENT = "sac-cirl"
+"""What :class:`TrainSettings` and ``sgbench train`` train unless told otherwise: the paper's method."""
+BASELINE_FILE = BASELINE_FILES["sac-cirl"]
 EXPERT_LABELS = ("demos", "all")
 """Which transitions carry the expert's action: demonstration steps only, or every step."""
+GRAPH_FRAMES = ("robot", "map")
 
 
-def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
-    """The parsed ``baselines/sac-cirl.toml``: ``train``, ``hyper``, ``curriculum`` and ``budgets`` tables."""
-    path = Path(path)
+def check_agent(agent: str) -> str:
+    if agent not in BASELINE_FILES:
+        raise ValueError(f"unknown trained agent {agent!r}; these train with sgbench train: {', '.join(TRAINED_AGENTS)}")
+    return agent
+
+
+def baseline_file(agent: str = DEFAULT_AGENT) -> Path:
+    return BASELINE_FILES[check_agent(agent)]
+
+
+def load_baseline(agent_or_path: str | Path = DEFAULT_AGENT) -> dict:
+    """The parsed baseline file of an agent (``"sac-cirl"``, ``"dagger"``) or at a path:
+    ``train``, ``hyper``, ``curriculum`` and ``budgets`` tables."""
+    path = BASELINE_FILES[agent_or_path] if isinstance(agent_or_path, str) and agent_or_path in BASELINE_FILES \
+        else Path(agent_or_path)
     if not path.exists():
-        raise FileNotFoundError(f"sac-cirl baseline file {path} is missing")
+        raise FileNotFoundError(f"baseline file {path} is missing")
     with path.open("rb") as f:
         data = tomllib.load(f)
     for table in ("train", "hyper", "curriculum", "budgets"):
@@ -34,14 +57,14 @@ def load_baseline(path: Path | str = BASELINE_FILE) -> dict:
     return data
 
 
-TRAIN_DEFAULTS = {"curriculum": True}
-"""``[train]`` switches of the baseline file (what ``sgbench train`` does unless told otherwise), and
+TRAIN_DEFAULTS = {"curriculum": True, "imitation": True, "shaping": True}
+"""``[train]`` switches of a baseline file (what ``sgbench train`` does unless told otherwise), and
 their value where the file does not set them."""
 
 
-def standard_switches() -> dict:
-    """The standard training switches: :data:`TRAIN_DEFAULTS` with the ``[train]`` table of the baseline file."""
-    return dict(TRAIN_DEFAULTS, **load_baseline()["train"])
+def standard_switches(agent: str = DEFAULT_AGENT) -> dict:
+    """An agent's standard training switches: :data:`TRAIN_DEFAULTS` with the ``[train]`` table of its baseline file."""
+    return dict(TRAIN_DEFAULTS, **load_baseline(agent)["train"])
 
 
 def one_of(what: str, value, valid: tuple):
@@ -54,15 +77,16 @@ def one_of(what: str, value, valid: tuple):
 HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper", "expert_labels": "demos",
                "bc_steps": 1, "bc_batch_size": 0, "distill_steps": 0, "distill_batch_size": 256,
                "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": [],
-               "distill_net_arch": [], "distill_standardize": False, "distill_whiten": False}
+               "distill_net_arch": [], "distill_standardize": False, "distill_whiten": False, "graph_frame": "robot"}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
 
 
 @dataclass
 class TrainSettings:
-    """One sac-cirl training run: what it learns on (task, track, builder, encoder, text encoder and
-    their options), its seed and budget (environment steps; None: the task's standard budget), its
-    output folder and switches, and its overrides of the baseline file."""
+    """One training run of a SAC-based agent (``agent``: ``sac-cirl`` or ``dagger``): what it learns
+    on (task, track, builder, encoder, text encoder and their options), its seed and budget
+    (environment steps; None: the task's standard budget), its output folder and switches, and its
+    overrides of the agent's baseline file. Switches left at None take the agent's ``[train]`` table."""
 
     task: str
     builder: str = "ground-truth"
@@ -76,20 +100,27 @@ class TrainSettings:
     out: str = "runs/train"
     curriculum: bool | None = None
     """The (R, phi) curriculum on or off; None: the baseline file's ``[train] curriculum``."""
-    imitation: bool = True
+    imitation: bool | None = None
+    """The control module's episodes (``imitation_share`` of them); None: ``[train] imitation``."""
     imitation_share: float | None = None
-    shaping: bool = True
-    """Train on the paper's reward plus :mod:`sgbench.shaping`'s progress term (weights in ``[hyper]``)."""
+    shaping: bool | None = None
+    """Train on the paper's reward plus :mod:`sgbench.shaping`'s progress term (weights in ``[hyper]``);
+    None: ``[train] shaping``."""
     hyper: dict = field(default_factory=dict)
-    """Overrides of the ``[hyper]`` table of ``baselines/sac-cirl.toml``."""
+    """Overrides of the ``[hyper]`` table of the agent's baseline file."""
     curriculum_options: dict = field(default_factory=dict)
     """Overrides of the ``[curriculum]`` table."""
     protocol: int = 1
     """``2``: train on the task's v2 layouts (``train`` split only; ``tasks/v2/``)."""
+    agent: str = DEFAULT_AGENT
+    """``sac-cirl`` (the paper's method, ``baselines/sac-cirl.toml``) or ``dagger`` (``baselines/dagger.toml``)."""
 
     def __post_init__(self):
-        if self.curriculum is None:
-            self.curriculum = bool(standard_switches()["curriculum"])
+        check_agent(self.agent)
+        switches = standard_switches(self.agent)
+        for key in TRAIN_DEFAULTS:
+            if getattr(self, key) is None:
+                setattr(self, key, bool(switches[key]))
 
     @property
     def protocol_version(self) -> str:
@@ -98,23 +129,29 @@ class TrainSettings:
         return "2" if get_task_spec(self.task, self.protocol).has_layouts else "1"
 
     def identity(self) -> dict:
-        """What a checkpoint must match to be evaluated or resumed under these settings
+        """What a checkpoint must match to be evaluated or resumed under these settings: the agent
+        that trained it (:func:`sgbench.training.checkpoints.checkpoint_agent`), what it learned on
         (``protocol`` only for v2, so v1's checkpoints keep theirs)."""
         from sgbench.sim.tasks import get_task_spec
 
-        out = dict(task=get_task_spec(self.task, self.protocol).name, track=self.track, builder=self.builder,
-                   builder_options=self.builder_options, encoder=self.encoder, encoder_options=self.encoder_options,
-                   text_encoder=self.text_encoder)
+        out = dict(agent=self.agent, task=get_task_spec(self.task, self.protocol).name, track=self.track,
+                   builder=self.builder, builder_options=self.builder_options, encoder=self.encoder,
+                   encoder_options=self.encoder_options, text_encoder=self.text_encoder)
         if self.protocol_version != "1":
             out["protocol"] = self.protocol_version
         return out
 
-    def run_dir(self) -> Path:
+    def run_name(self) -> str:
+        """``<task>-<builder>-<encoder>-<track>[-v2]-seed<S>``: the run without its agent (the name of
+        a shipped checkpoint's folder under ``baselines/checkpoints/<agent>/``)."""
         from sgbench.sim.tasks import get_task_spec
 
-        name = (f"{get_task_spec(self.task, self.protocol).name}-{self.builder}-{self.encoder}-{self.track}"
-                f"{'-v2' if self.protocol_version == '2' else ''}-seed{self.seed}")
-        return Path(self.out) / safe_name(name)
+        return safe_name(f"{get_task_spec(self.task, self.protocol).name}-{self.builder}-{self.encoder}-{self.track}"
+                         f"{'-v2' if self.protocol_version == '2' else ''}-seed{self.seed}")
+
+    def run_dir(self) -> Path:
+        """``out/<agent>-<run name>``: a dagger and a sac-cirl run of one configuration never share a folder."""
+        return Path(self.out) / f"{self.agent}-{self.run_name()}"
 
 
 def safe_name(name: str) -> str:
@@ -128,14 +165,14 @@ def safe_name(name: str) -> str:
     return safe if safe == name else f"{safe}-{hashlib.sha256(name.encode()).hexdigest()[:8]}"
 
 
-def standard_budget(task: str) -> int:
-    """The task's standard training budget (environment steps) from the ``[budgets]`` table."""
+def standard_budget(task: str, agent: str = DEFAULT_AGENT) -> int:
+    """The task's standard training budget (environment steps) for ``agent`` from its ``[budgets]`` table."""
     from sgbench.sim.tasks import get_task_spec
 
-    budgets = load_baseline()["budgets"]
+    budgets = load_baseline(agent)["budgets"]
     name = get_task_spec(task).name
     if name not in budgets:
-        raise ValueError(f"no sac-cirl budget for task {name!r} in {BASELINE_FILE}; pass --budget")
+        raise ValueError(f"no {agent} budget for task {name!r} in {baseline_file(agent)}; pass --budget")
     return int(budgets[name])
 
 
@@ -150,11 +187,12 @@ def resolve_hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
     """The run's ``[hyper]`` table (the baseline file's, with ``settings.hyper`` and the
     imitation share applied) and its curriculum configuration; a ValueError naming the
     first bad value."""
-    base = load_baseline()
+    base = load_baseline(settings.agent)
     hyper = dict(base["hyper"])
     unknown = set(settings.hyper) - set(hyper)
     if unknown:
-        raise ValueError(f"unknown sac-cirl hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
+        raise ValueError(f"unknown {settings.agent} hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
+    one_of("graph_frame", settings.hyper.get("graph_frame", hyper["graph_frame"]), GRAPH_FRAMES)
     hyper.update(settings.hyper)
     if int(hyper["bc_steps"]) < 1 or int(hyper["bc_batch_size"]) < 0:
         raise ValueError(f"need bc_steps >= 1 and bc_batch_size >= 0 (0: SAC's batch size), "
@@ -177,6 +215,25 @@ def resolve_hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
         hyper["imitation_share"] = float(settings.imitation_share)
     cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
     return hyper, cur
+
+
+def graph_encoder_options(settings: TrainSettings, hyper: dict) -> dict:
+    """The options the policy's graph encoder is built with: the run's ``encoder_options``, and
+    ``frame`` = ``[hyper] graph_frame`` for an encoder that takes a ``frame`` option (``target``,
+    ``scene``) where the run gives none (an explicit ``--encoder-opt frame=...`` wins)."""
+    import inspect
+
+    from sgbench.encoders import ENCODERS
+
+    options = dict(settings.encoder_options)
+    if "frame" not in options:
+        try:
+            takes_frame = "frame" in inspect.signature(ENCODERS.get(settings.encoder)).parameters
+        except (TypeError, ValueError):
+            takes_frame = False
+        if takes_frame:
+            options["frame"] = str(hyper["graph_frame"])
+    return options
 
 
 def policy_net_arch(hyper: dict):

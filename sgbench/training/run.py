@@ -1,4 +1,5 @@
-"""One sac-cirl training run: the env stack, the SAC model, progress, logs, checkpoints and resume."""
+"""One training run of a SAC-based agent (sac-cirl, dagger): the env stack, the SAC model, progress, logs,
+checkpoints and resume."""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ from sgbench.training.checkpoints import (CHECKPOINT_VERSION, check_identity, ch
                                           restore_rng_state, rng_state, run_difference, save_checkpoint,
                                           sidecar_path)
 from sgbench.training.cirl_sac import CirlSAC
-from sgbench.training.config import TrainSettings, expert_options, policy_net_arch, resolve_hyper, standard_budget
+from sgbench.training.config import (TrainSettings, expert_options, graph_encoder_options, policy_net_arch,
+                                     resolve_hyper, standard_budget)
 from sgbench.training.imitation import ImitationWrapper
 from sgbench.training.replay import SceneGraphReplayBuffer
 
@@ -56,7 +58,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
 
     torch.set_num_threads(1)
     hyper, cur_config = resolve_hyper(settings)
-    budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task))
+    budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task, settings.agent))
     if budget <= 0:
         raise ValueError(f"budget must be positive, got {budget}")
     run_dir = settings.run_dir()
@@ -101,7 +103,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     identity = settings.identity()
     final = run_dir / "model.zip"
     resume_dir = run_dir / "resume"
-    meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=settings.protocol_version, agent="sac-cirl",
+    meta = dict(identity, checkpoint_version=CHECKPOINT_VERSION, protocol_version=settings.protocol_version,
                 seed=settings.seed, budget=budget, curriculum=settings.curriculum, imitation=settings.imitation,
                 shaping=settings.shaping, hyper=hyper, curriculum_config=asdict(cur_config))
     plugins = _plugins(settings)
@@ -150,7 +152,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     else:
         policy_kwargs = dict(features_extractor_class=SceneGraphExtractor,
                              features_extractor_kwargs=dict(encoder=settings.encoder,
-                                                            encoder_options=settings.encoder_options),
+                                                            encoder_options=graph_encoder_options(settings, hyper)),
                              net_arch=policy_net_arch(hyper))
         model = CirlSAC("MultiInputPolicy", env, learning_rate=float(hyper["learning_rate"]),
                         buffer_size=int(hyper["buffer_size"]), learning_starts=int(hyper["learning_starts"]),
@@ -194,7 +196,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             super().__init__()
             self.bar = tqdm(total=budget, initial=steps_done, unit="step", disable=not progress, dynamic_ncols=True,
                             mininterval=0.5,
-                            desc=f"sac-cirl {identity['task']} seed {settings.seed}")
+                            desc=f"{settings.agent} {identity['task']} seed {settings.seed}")
             self.last_save = steps_done
             self.episodes = episode_index
             self.recent: list[bool] = []
