@@ -5,7 +5,7 @@ rate over the last ``window`` (30) non-imitation episodes exceeds ``threshold`` 
 and phi is below its maximum, phi += ``phi_step``; with phi at its maximum, phi resets
 to 0 and R += ``r_step`` (up to ``r_max``; at (r_max, phi_max) the level stays).
 
-Choices of this implementation (recorded in ``baselines/sac-cirl.toml``):
+Choices of this implementation (recorded in ``baselines/sac-cirl.toml`` and ``baselines/dagger.toml``):
 
 - time-outs (and collisions) count as failures: the authors' code lost time-outs from
   the window, a bug;

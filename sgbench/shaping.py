@@ -1,7 +1,8 @@
 """Training-only reward shaping: progress towards the goal, as in habitat-lab's PointNav reward.
 
 The benchmark's reward is the paper's (:mod:`sgbench.sim.episode`) and the protocol only
-counts successes; what a learner is trained on is part of its method. ``sac-cirl`` adds,
+counts successes; what a learner is trained on is part of its method. ``dagger`` adds
+(``sac-cirl`` only with ``--shaping``; its standard is the paper's reward),
 during training only, the potential-based term
 
     F = distance_weight * (d(s) - d(s')) + angle_weight * (theta(s) - theta(s'))

@@ -57,7 +57,8 @@ class TargetNode(nn.Module):
     :param frame: ``robot`` (default): the centre relative to the robot, in its frame (x
         forward, y left, metres), computed from the pose; ``map``: the centre in the map
         frame, as in the paper, whose observation had no pose. The pooling is the paper's
-        either way; see ``baselines/sac-cirl.toml`` for why the default is ``robot``.
+        either way; see ``baselines/dagger.toml`` for why the default is ``robot``
+        (``sac-cirl`` trains with ``map``: ``[hyper] graph_frame``).
     """
 
     def __init__(self, text_dim: int, frame: str = "robot"):

@@ -30,7 +30,7 @@ class CirlSAC(SAC):
     expert's counts only where the critic rates the expert's action at least as high as
     the actor's own. ``bc_weight`` = 0 (the class default) is the paper's method:
     demonstrations reach the policy only through the shared replay buffer;
-    ``baselines/sac-cirl.toml`` sets 1.0.
+    ``baselines/dagger.toml`` sets 1.0 (``baselines/sac-cirl.toml`` keeps 0).
 
     :meth:`distill` (``[hyper] distill_steps`` > 0, run by :func:`run_training` after the
     budget's environment steps) fits the actor to every expert label of the replay buffer.

@@ -1,4 +1,4 @@
-"""The replay buffer of sac-cirl: demonstration flags, expert labels and pooled graphs."""
+"""The replay buffer of sac-cirl and dagger: demonstration flags, expert labels and pooled graphs."""
 
 from __future__ import annotations
 
