@@ -83,7 +83,7 @@ def test_kill_minus_nine_then_resume(tmp_path):
     (dict(task="nope"), "unknown task 'nope'; valid tasks: pole"),
     (dict(builder="nope"), "unknown graph builder 'nope'; valid graph builders: ground-truth"),
     (dict(encoder="nope"), "unknown graph encoder 'nope'; valid graph encoders: attention"),
-    (dict(agent="nope"), "unknown agent 'nope'; valid agents: greedy"),
+    (dict(agent="nope"), "unknown agent 'nope'; valid agents: dagger, greedy"),
     (dict(checkpoint="x.zip"), "agent 'random' is not trainable"),
     (dict(workers=0), "--workers must be >= 1"),
 ])
