@@ -52,4 +52,4 @@ for task in $TASKS; do
   done
 done
 
-"$SGBENCH" leaderboard "$OUT" --out leaderboard
+"$SGBENCH" leaderboard "$OUT" --no-committed --out leaderboard

@@ -18,4 +18,4 @@ for db in "$GRID"/*/*/records.sqlite runs/validity/*/records.sqlite; do
     sqlite3 "$DEST/$name/records.sqlite" "PRAGMA journal_mode=DELETE; VACUUM;" > /dev/null
   fi
 done
-"$SGBENCH" leaderboard "$DEST" --out leaderboard/v2
+"$SGBENCH" leaderboard "$DEST" --no-committed --out leaderboard/v2

@@ -397,9 +397,16 @@ def _cmd_evaluate(args) -> int:
 
 
 def _cmd_leaderboard(args) -> int:
-    from sgbench.leaderboard import load_records, write_leaderboard
+    from sgbench.leaderboard import COMMITTED_RECORDS, leaderboard_tables, load_records, markdown_table, write_leaderboard
 
-    frame = load_records(args.records)
+    paths = list(args.records) or ([Path("runs")] if Path("runs").exists() else [])
+    if not args.no_committed:  # the board's own rows, so a new run sits beside them without retraining
+        paths += [p for p in COMMITTED_RECORDS if p.exists()]
+    if not paths:
+        raise ValueError("no records: give record databases or folders (e.g. runs/eval), or leave out --no-committed")
+    frame = load_records(paths)
+    for (version, track, task), table in sorted(leaderboard_tables(frame).items()):
+        print(f"\n{task} ({track} track, protocol v{version})\n{markdown_table(table)}")
     for path in write_leaderboard(frame, args.out):
         print(f"wrote {path}")
     return 0
@@ -545,8 +552,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("leaderboard", help="compile records into tables and plots")
-    p.add_argument("records", nargs="*", default=["runs"], help="record databases or folders (default: runs/)")
-    p.add_argument("--out", default="leaderboard")
+    p.add_argument("records", nargs="*", default=[],
+                   help="record databases or folders (default: runs/); the committed rows are added unless --no-committed")
+    p.add_argument("--no-committed", action="store_true",
+                   help="leave out the committed records of the board's rows (leaderboard/v2/records/)")
+    p.add_argument("--out", default="out/leaderboard",
+                   help="folder for the tables and plots (the committed board: scripts/publish-v2.sh)")
     p.set_defaults(func=_cmd_leaderboard)
 
     p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")

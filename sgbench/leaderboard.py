@@ -22,6 +22,8 @@ from sgbench.protocol import ProtocolError, wilson_interval
 from sgbench.stats import STATS_EXPLANATION, has_splits, seed_aware_columns, split_labels, split_rank
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
+COMMITTED_RECORDS = (Path(__file__).resolve().parents[1] / "leaderboard" / "v2" / "records",)
+"""Per-episode records of the committed board's rows: ``sgbench leaderboard`` adds them by default."""
 
 
 def load_records(paths: list[str | Path]) -> pd.DataFrame:
