@@ -54,6 +54,7 @@ import math
 import os
 import tempfile
 import time
+from collections import OrderedDict
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -194,6 +195,8 @@ def box_iou(a: tuple, b: tuple) -> float:
     dz = min(ca[2] + ea[2] / 2, cb[2] + eb[2] / 2) - max(ca[2] - ea[2] / 2, cb[2] - eb[2] / 2)
     if dz <= 0:
         return 0.0
+    if np.array_equal(ca, cb) and np.array_equal(ea, eb) and float(ya) == float(yb):
+        return 1.0  # the same box (exactly 1, where the clipped polygon's area would round)
     if np.linalg.norm(ca[:2] - cb[:2]) > (np.linalg.norm(ea[:2]) + np.linalg.norm(eb[:2])) / 2:
         return 0.0
     inter = _area(_clip(_footprint(ca, ea, float(ya)), _footprint(cb, eb, float(yb)))) * dz
@@ -277,6 +280,34 @@ def score_graph(graph: SceneGraph, view: SceneView, spacing: float = SPACING, di
     scores["nodes"] = float(len(graph.nodes))
     scores["objects"] = float(len(objects))
     return scores
+
+
+EPISODE_METRICS = {"graph_node_precision": "node_precision", "graph_node_recall": "node_recall",
+                   "graph_box_iou": "box_iou", "graph_miou": "miou"}
+"""Episode-record column -> :func:`score_graph` metric: what each evaluated episode keeps of its graph."""
+
+_EPISODE_CACHE: OrderedDict[str, dict] = OrderedDict()
+_EPISODE_CACHE_SIZE = 4096
+
+
+def episode_graph_quality(graph: SceneGraph, view: SceneView, key: str | None = None) -> dict[str, float]:
+    """The :data:`EPISODE_METRICS` of ``graph`` (the graph one episode's agent saw) against ``view``'s
+    ground truth, as ``sgbench graph-quality`` scores it (:func:`score_graph`, default settings).
+
+    ``key`` names the graph's content (the wrapper's :meth:`GraphCache.key`: scene, builder and
+    options, text encoder and, for stochastic builders, the episode seed): each distinct graph is
+    scored once per process, so a builder that gives one graph per scene costs one scoring per
+    scene (about 0.05 s), and one that redraws every episode one per episode."""
+    if key is not None and key in _EPISODE_CACHE:
+        _EPISODE_CACHE.move_to_end(key)
+        return dict(_EPISODE_CACHE[key])
+    scores = score_graph(graph, view)
+    out = {column: float(scores[metric]) for column, metric in EPISODE_METRICS.items()}
+    if key is not None:
+        _EPISODE_CACHE[key] = out
+        while len(_EPISODE_CACHE) > _EPISODE_CACHE_SIZE:
+            _EPISODE_CACHE.popitem(last=False)
+    return dict(out)
 
 
 # ---------------------------------------------------------------------------------- tables

@@ -65,9 +65,18 @@ CREATE TABLE IF NOT EXISTS episodes (
     wall_time REAL NOT NULL,
     recorded_at REAL NOT NULL,
     layout INTEGER,
+    graph_node_precision REAL,
+    graph_node_recall REAL,
+    graph_box_iou REAL,
+    graph_miou REAL,
     PRIMARY KEY (run_id, episode_id)
 );
 """
+
+GRAPH_QUALITY_COLUMNS = ("graph_node_precision", "graph_node_recall", "graph_box_iou", "graph_miou")
+"""Per-episode columns: the quality of the graph the episode's agent saw (``sgbench graph-quality``'s
+``node_precision``, ``node_recall``, ``box_iou`` and ``miou``, :func:`sgbench.quality.score_graph`);
+NULL for agents without graphs and for records made before they were kept."""
 
 
 def checkpoint_sha256(path: str | Path) -> str:
@@ -159,6 +168,11 @@ class EpisodeRecord:
     extra: dict = field(default_factory=dict, compare=False)
     layout: int | None = None
     """Protocol v2: the episode's layout id; ``None`` in v1."""
+    graph_node_precision: float | None = None
+    """The quality of the episode's graph (:data:`GRAPH_QUALITY_COLUMNS`); ``None`` without a graph."""
+    graph_node_recall: float | None = None
+    graph_box_iou: float | None = None
+    graph_miou: float | None = None
 
 
 def _plugin_change(old: dict | None, new: dict) -> str | None:
@@ -232,8 +246,14 @@ class RecordStore:
                                  ("split", "TEXT")):
                 if column not in columns:  # a database from before these were kept: its runs adopt the next ones
                     self.conn.execute(f"ALTER TABLE runs ADD COLUMN {column} {kind}")
-            if "layout" not in {r[1] for r in self.conn.execute("PRAGMA table_info(episodes)")}:
-                self.conn.execute("ALTER TABLE episodes ADD COLUMN layout INTEGER")
+            episode_columns = {r[1] for r in self.conn.execute("PRAGMA table_info(episodes)")}
+            for column, kind in (("layout", "INTEGER"), *((c, "REAL") for c in GRAPH_QUALITY_COLUMNS)):
+                if column not in episode_columns:  # older records: NULL (unknown) in these
+                    try:
+                        self.conn.execute(f"ALTER TABLE episodes ADD COLUMN {column} {kind}")
+                    except sqlite3.OperationalError as exc:  # another process added it meanwhile
+                        if "duplicate column" not in str(exc):
+                            raise
 
     @staticmethod
     def check(path: str | Path, protocol_version: str = PROTOCOL_VERSION) -> None:

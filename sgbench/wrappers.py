@@ -57,6 +57,7 @@ class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
             "graph_mask": spaces.Box(0.0, 1.0, (self.max_nodes,), dtype=np.float32),
         })
         self.graph: SceneGraph | None = None
+        self.view = self.graph_key = self.observed_graph = None  # set on reset (see _attach)
         self._graph_obs: dict[str, np.ndarray] = {}
 
     @property
@@ -71,13 +72,23 @@ class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return SceneView(self.env.unwrapped.scene_spec, info["target_index"], info["chair_config"])
 
     def _attach(self, info: dict) -> None:
-        graph = build_graph(self._view(info), self.builder, self.text_encoder, self.text_encoder_name,
+        view = self._view(info)
+        graph = build_graph(view, self.builder, self.text_encoder, self.text_encoder_name,
                             seed=info["episode_seed"], cache=self.cache)
         self.graph = graph
+        self.view = view
+        """The episode's scene configuration (what ``graph`` was built from)."""
+        self.graph_key = GraphCache.key(view, self.builder, self.text_encoder_name, info["episode_seed"])
+        """Names the content of ``graph`` (the cache's key)."""
+        self.observed_graph = graph
+        """The nodes in the observation: ``graph``, or its ``max_nodes`` most confident nodes (no edges)."""
         tensor = graph.to_tensor(self.text_encoder.dim)
         if len(tensor) > self.max_nodes:
-            keep = np.argsort([-n.confidence for n in graph.nodes], kind="stable")[: self.max_nodes]
-            tensor = tensor[np.sort(keep)]
+            keep = np.sort(np.argsort([-n.confidence for n in graph.nodes], kind="stable")[: self.max_nodes])
+            tensor = tensor[keep]
+            self.observed_graph = SceneGraph([graph.nodes[i] for i in keep], builder=graph.builder,
+                                             text_encoder=graph.text_encoder)
+            self.graph_key += f"/first {self.max_nodes}"
         padded = np.zeros((self.max_nodes, tensor.shape[1]), dtype=np.float32)
         padded[: len(tensor)] = tensor
         mask = np.zeros(self.max_nodes, dtype=np.float32)
