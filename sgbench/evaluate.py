@@ -57,6 +57,12 @@ class EvalConfig:
     layouts, evaluated on ``split``."""
     split: str | None = None
     """Protocol 2: ``val`` (for choosing settings) or ``test`` (the default; for reporting only)."""
+    train_builder: str | None = None
+    """(Trainable agents) the builder the agent was trained with, where the evaluation's graphs come
+    from another (``builder``): a ground-truth-trained agent tested on noisy graphs. ``None``: ``builder``.
+    Records name it in the run's agent options where it differs (``dagger (train_builder="ground-truth")``)."""
+    train_builder_options: dict = field(default_factory=dict)
+    """Its options (with ``train_builder``)."""
 
     @property
     def protocol_version(self) -> str:
@@ -116,6 +122,12 @@ def check_config(config: EvalConfig):
     agent_cls = _agent_class(config.agent)
     text = make_text_encoder(config.text_encoder)
     make_builder(config.builder, **config.builder_options)
+    if config.train_builder is not None:
+        if not getattr(agent_cls, "trainable", False):
+            raise ValueError(f"agent {config.agent!r} is not trainable: it takes no --train-builder")
+        make_builder(config.train_builder, **config.train_builder_options)
+    elif config.train_builder_options:
+        raise ValueError("--train-builder-opt needs --train-builder")
     make_encoder(config.encoder, text.dim, **config.encoder_options)
     check_agent_options(agent_cls, config)
     check_out_folder(config.out)
@@ -125,8 +137,30 @@ def check_config(config: EvalConfig):
         if len(config.seeds) > 1:
             raise ValueError(f"--checkpoint is one trained agent: its records carry its own training seed, "
                              f"so give no --seeds (got {','.join(map(str, config.seeds))})")
-        agent_cls.check_checkpoint(config.checkpoint, config)
+        agent_cls.check_checkpoint(config.checkpoint, training_config(config))
     return agent_cls
+
+
+def training_config(config: EvalConfig) -> EvalConfig:
+    """``config`` as its agent was (or is to be) trained: its builder is ``train_builder`` where set."""
+    from dataclasses import replace
+
+    if config.train_builder is None:
+        return config
+    return replace(config, builder=config.train_builder, builder_options=dict(config.train_builder_options),
+                   train_builder=None, train_builder_options={})
+
+
+def train_graphs(config: EvalConfig) -> dict:
+    """What the run's agent options add for an agent trained on other graphs than it is evaluated on:
+    ``train_builder`` (and ``train_builder_options`` unless empty); ``{}`` where they are the same."""
+    if config.train_builder is None or (config.train_builder, dict(config.train_builder_options)) == (
+            config.builder, dict(config.builder_options)):
+        return {}
+    out = {"train_builder": config.train_builder}
+    if config.train_builder_options:
+        out["train_builder_options"] = dict(config.train_builder_options)
+    return out
 
 
 def _check_task_name(task: str, spec) -> None:
@@ -217,6 +251,7 @@ def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_has
     if checkpoint is not None and hasattr(cls, "checkpoint_run"):
         seed, budget, settings = cls.checkpoint_run(checkpoint)
         agent_options = dict(config.agent_options, **settings)
+    agent_options = dict(agent_options, **train_graphs(config))  # trained on other graphs: says which
     return RunInfo(
         task=config.task, task_spec_hash=task_spec_hash, episode_set_hash=episode_set_hash, track=config.track,
         builder=config.builder if uses_graph else "-", builder_options=config.builder_options if uses_graph else {},
@@ -240,8 +275,11 @@ class EpisodeRunner:
         cls = _agent_class(config.agent)
         env = NavigationGymEnv(task=config.task, track=config.track, text_encoder=config.text_encoder,
                                protocol=config.protocol, split=config.eval_split or "train")
+        self.graph_env = None
+        """The :class:`SceneGraphObservation` of a graph agent: its graph's quality goes into each record."""
         if getattr(cls, "uses_graph", False):
-            env = SceneGraphObservation(env, builder=config.builder, builder_options=config.builder_options)
+            env = self.graph_env = SceneGraphObservation(env, builder=config.builder,
+                                                         builder_options=config.builder_options)
         self.env = env
         kwargs = dict(config.agent_options, seed=seed)
         if checkpoint is not None:
@@ -260,6 +298,12 @@ class EpisodeRunner:
     def run(self, episode: Episode, on_step: Callable | None = None) -> EpisodeRecord:
         t0 = time.perf_counter()
         obs, info = self.env.reset(seed=episode.seed, options=episode.reset_options)
+        quality = {}
+        if self.graph_env is not None:  # the graph this episode's agent sees, scored once per distinct graph
+            from sgbench.quality import episode_graph_quality
+
+            g = self.graph_env
+            quality = episode_graph_quality(g.observed_graph, g.view, g.graph_key)
         self.agent.reset(obs, info)
         shortest = self.shortest_path(episode)
         last = np.asarray(obs["pose"][:2], dtype=np.float64)
@@ -282,7 +326,7 @@ class EpisodeRunner:
             collision=bool(info["collision"]), time_out=bool(info["time_out"]),
             spl=spl(bool(info["success"]), shortest, length), shortest_path=shortest, path_length=length,
             final_distance_error=float(info["distance_error"]), final_angle_error=float(info["angle_error"]),
-            steps=steps, wall_time=time.perf_counter() - t0, layout=episode.layout)
+            steps=steps, wall_time=time.perf_counter() - t0, layout=episode.layout, **quality)
 
     def close(self) -> None:
         self.env.close()
@@ -446,7 +490,7 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
             if checkpoint is None and getattr(agent_cls, "trainable", False):
                 budget = config.budget if config.budget is not None else standard_budget(spec.name, config.agent)
                 log(f"{config.agent} on {spec.name}, seed {seed}: a checkpoint of {budget} training steps")
-                checkpoint = _train(agent_cls, config, seed, budget, out / "checkpoints", progress)
+                checkpoint = _train(agent_cls, training_config(config), seed, budget, out / "checkpoints", progress)
             run = run_info(config, seed, episode_set.content_hash, spec.content_hash, checkpoint,
                            set_size=len(episode_set))
             seed = run.seed  # a checkpoint's own training seed
