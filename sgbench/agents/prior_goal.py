@@ -75,7 +75,7 @@ class PriorGoalAgent(OracleAgent):
         x, y, _ = goal_prior(task)[info["command"]]
         guess = scene.targets[0].model_copy(update=dict(position=[x, y, scene.targets[0].position[2]]))
         spec = scene.model_copy(update=dict(targets=[guess], layout=None))
-        spec.__dict__.pop("content_hash", None)
+        spec.__dict__.pop("content_hash", None)  # model_copy copies the cached hash of the scene it came from
         with warnings.catch_warnings():  # a guess on a table: plan to the nearest free cell
             warnings.simplefilter("ignore", RuntimeWarning)
             planner = planner_for(spec, info.get("chair_config"), goal_margin=self.goal_margin, **self.planner_options)

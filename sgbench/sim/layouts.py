@@ -260,7 +260,7 @@ def _chair_footprint(spec: TaskSpec, center, yaw: float) -> Footprint:
 
 def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list[Footprint], rng) -> list[dict]:
     """0-3 chairs, each where it blocks the most chair-free planner paths among candidates."""
-    from sgbench.planning.grid import GridPlanner, PlanningError, goal_regions_for, sample_polyline
+    from sgbench.planning.grid import DEFAULT_GOAL_MARGIN, GoalRegion, GridPlanner, PlanningError, sample_polyline
 
     rule = spec.layouts.chairs
     counts = np.arange(rule.count[0], rule.count[1] + 1)
@@ -270,7 +270,8 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
         return []
     size = tuple(spec.room.size)
     plan = FloorPlan(size, tuple(o.footprint for o in objects.values()))
-    goals = goal_regions_for(_GoalSpec(targets, spec.episode.success_distance))
+    radius = spec.episode.success_distance - DEFAULT_GOAL_MARGIN  # as planner_for's goal regions
+    goals = [GoalRegion((float(t["position"][0]), float(t["position"][1])), radius) for t in targets]
     with warnings.catch_warnings():  # an unreachable goal region is rejected by the admissibility check later
         warnings.simplefilter("ignore", RuntimeWarning)
         planner = GridPlanner(plan, goals)
@@ -309,16 +310,6 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
         chairs.append(dict(center=[round(float(centre[0]), _ROUND), round(float(centre[1]), _ROUND)],
                            yaw=round(float(yaw), _ROUND), color=colour))
     return chairs
-
-
-class _GoalSpec:
-    """The two attributes :func:`goal_regions_for` reads, for targets not yet in a spec."""
-
-    def __init__(self, targets, success_distance):
-        from types import SimpleNamespace
-
-        self.targets = [SimpleNamespace(position=t["position"]) for t in targets]
-        self.episode = SimpleNamespace(success_distance=success_distance)
 
 
 # ---------------------------------------------------------------------------- admissibility
