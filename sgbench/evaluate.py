@@ -103,12 +103,13 @@ def check_config(config: EvalConfig):
     """Validate every name and option before anything is written; returns the agent class."""
     from sgbench.builders import make_builder
     from sgbench.encoders import make_encoder
+    from sgbench.protocol import check_split
     from sgbench.sim.gym_env import TRACKS
     from sgbench.sim.tasks import get_task_spec
     from sgbench.text import make_text_encoder
 
     _check_task_name(config.task, get_task_spec(config.task, config.protocol))
-    config.eval_split  # a split the protocol does not have fails here, before anything is written
+    check_split(config.protocol_version, config.split)  # a split the protocol lacks fails before anything is written
     if config.episodes is not None and (isinstance(config.episodes, bool) or not isinstance(config.episodes, int)
                                         or config.episodes < 1):
         raise ValueError(f"--episodes must be a whole number of at least 1, got {config.episodes!r}; leave it out "
