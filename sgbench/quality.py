@@ -126,6 +126,14 @@ def sample_boxes(boxes: list[tuple], spacing: float = SPACING, eps: float = CONT
     return np.concatenate(pts), np.concatenate(idx)
 
 
+def object_box(obj) -> tuple:
+    """A ground-truth object's box ``(center, extent, yaw)`` at the precision graph nodes keep
+    (float32 centre and extent, :class:`sgbench.graph.Node`): so an exact copy of the objects
+    (the ``ground-truth`` builder) reproduces the ground-truth cloud and boxes exactly, on any layout."""
+    return (np.asarray(obj.center, dtype=np.float32).astype(np.float64),
+            np.asarray(obj.extent, dtype=np.float32).astype(np.float64), float(obj.yaw))
+
+
 _GT_CACHE: dict[tuple, tuple] = {}
 
 
@@ -134,7 +142,7 @@ def ground_truth_points(view: SceneView, spacing: float = SPACING):
     key = (view.key, float(spacing))
     if key not in _GT_CACHE:
         objects = view.objects()
-        pts, idx = sample_boxes([(o.center, o.extent, o.yaw) for o in objects], spacing)
+        pts, idx = sample_boxes([object_box(o) for o in objects], spacing)
         pts.setflags(write=False)
         idx.setflags(write=False)
         if len(_GT_CACHE) >= 128:
@@ -263,7 +271,7 @@ def score_graph(graph: SceneGraph, view: SceneView, spacing: float = SPACING, di
         pred_codes[hit] = node_codes[pred_idx[nearest[hit]]]
     scores = _point_metrics(np.asarray(gt_codes, dtype=np.int64), pred_codes, len(classes))
 
-    gt_boxes = [(o.center, o.extent, o.yaw) for o in objects]
+    gt_boxes = [object_box(o) for o in objects]
     pr_boxes = [(n.center, n.extent, n.yaw) for n in graph.nodes]
     iou = np.array([[box_iou(g, p) for p in pr_boxes] for g in gt_boxes]).reshape(len(gt_boxes), len(pr_boxes))
     matched = _matching(iou)
