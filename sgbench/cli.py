@@ -412,6 +412,23 @@ def _cmd_leaderboard(args) -> int:
     return 0
 
 
+def _cmd_robustness(args) -> int:
+    from sgbench.registry import parse_options
+    from sgbench.robustness import parse_levels, robustness, sweep_base
+
+    levels = parse_levels(args.levels)
+    base = sweep_base(_eval_config(args), args.train_builder, parse_options(args.train_builder_opt))
+    table = robustness(base, levels, noise=args.noise, progress=not args.quiet)
+    print(f"\n{base.task} (protocol v2, test) / agent {base.agent} / encoder {base.encoder} / builder {base.builder} "
+          f"(noise {args.noise}), trained on {base.train_builder or '-'}: records in "
+          f"{Path(base.out) / 'records.sqlite'}")
+    shown = table.assign(SR=table["SR"].map(lambda v: f"{100 * v:.1f}"))
+    print(shown.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    print("(SR in % over every seed's episodes; graph_*: mean quality of the episodes' graphs; "
+          "`sgbench leaderboard` draws the curves with seed-aware bands)")
+    return 0
+
+
 def _cmd_train(args) -> int:
     from sgbench.registry import parse_options
     from sgbench.training.config import TrainSettings
@@ -559,6 +576,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/leaderboard",
                    help="folder for the tables and plots (the committed board: scripts/publish-v2.sh)")
     p.set_defaults(func=_cmd_leaderboard)
+
+    p = sub.add_parser("robustness", help="(protocol 2, test) success rate against graph quality: sweep the noisy "
+                                          "builder's level, each level an evaluate run")
+    p.add_argument("--task", required=True)
+    p.add_argument("--agent", required=True, help="a graph agent (sgbench list agents)")
+    p.add_argument("--encoder", required=True)
+    p.add_argument("--builder", default="noisy", help="a builder with a `level` and a `noise` option (noisy)")
+    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE",
+                   help="the builder's other options, the same at every level")
+    p.add_argument("--levels", default="0,0.5,1,1.5,2",
+                   help="noise levels (0: ground truth, 1: the noisy builder's defaults, 2: twice the noise)")
+    p.add_argument("--noise", default="per-layout", choices=["per-layout", "per-episode"],
+                   help="per-layout (default): one detector graph per scene; per-episode: a redraw every episode")
+    p.add_argument("--train-builder", default=None,
+                   help="(trainable agents) the graphs it is trained on (default: the checkpoint's, else ground-truth)")
+    p.add_argument("--train-builder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+    p.add_argument("--track", default="state", choices=["state", "rgb"])
+    p.add_argument("--seeds", default="0", help="training seeds, e.g. 0,1,2")
+    p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
+    p.add_argument("--checkpoint", default=None, help="sweep this trained agent instead of training one")
+    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                   help="(trainable agents) override a training hyper-parameter")
+    p.add_argument("--retrain", action="store_true",
+                   help="train even where baselines/checkpoints/ ships a checkpoint for this configuration")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--episodes", type=int, default=None, metavar="K", help="a representative subset of K episodes")
+    p.add_argument("--out", default="runs/robustness")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_robustness, protocol=2, split="test", backend="local", video=0)
 
     p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")
     p.add_argument("--task", default="pole")

@@ -267,6 +267,15 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
         path = out / "records-summary.csv"
         _atomic(path, lambda tmp: summary.to_csv(tmp, index=False))
         written.append(path)
+    from sgbench.robustness import write_robustness  # SR against graph quality, where records sweep a level
+
+    robust, robust_md = write_robustness(frame, out)
+    if robust:
+        written += robust
+        sections.append("## Robustness: success rate against graph quality\n\n[robustness.md](robustness.md) "
+                        "(every point: [robustness.csv](robustness.csv)); `sgbench robustness` makes these "
+                        "records.\n\n" + robust_md.split("## Where each encoder stops beating `none`\n\n", 1)[-1]
+                        .split("\n## Every point", 1)[0])
     figures = write_training_figures(frame, out / "training")
     written += figures
     if figures:

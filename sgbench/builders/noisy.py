@@ -71,7 +71,8 @@ class NoisyBuilder:
         self.level, self.noise = float(level), str(noise)
         self.stochastic = self.noise == "per-episode"
         self.center_std, self.extent_std = float(center_std) * self.level, float(extent_std) * self.level
-        self.miss_prob, self.false_positives = min(1.0, float(miss_prob) * self.level), float(false_positives) * self.level
+        self.miss_prob = min(1.0, float(miss_prob) * self.level)
+        self.false_positives = float(false_positives) * self.level
         self.label_confusion = min(1.0, float(label_confusion) * self.level)
 
     def build(self, view: SceneView, text_encoder, seed: int | None = None) -> SceneGraph:
