@@ -8,6 +8,8 @@
 # Runs are ordered seed-major (seed 0 of every task and configuration first), JOBS side by side
 # (default 2: one per core). Each run trains once (resumable; checkpoints in its --out folder), then
 # plays the val set and the test set into one records database: OUT/<task>/<agent>-<builder>-<encoder>-seed<S>/.
+# A run already published whole in leaderboard/v2/records/ (scripts/publish-v2.sh) is skipped, so the
+# grid resumes on a fresh clone where runs/ is empty (SKIP_PUBLISHED=0 retrains it).
 # Nothing here chooses a setting: the standard settings are fixed in baselines/$AGENT.toml; any
 # comparison that picks one reads the val rows (see README, "Protocol v2").
 set -euo pipefail
@@ -19,10 +21,16 @@ JOBS=${JOBS:-2}
 AGENT=${AGENT:-dagger}
 CONFIGS=${CONFIGS:-"ground-truth:scene ground-truth:none ground-truth:target"}
 OUT=${OUT:-runs/v2-grid}
+SKIP_PUBLISHED=${SKIP_PUBLISHED:-1}
+PUBLISHED=leaderboard/v2/records
 
 for seed in $SEEDS; do
   for task in $TASKS; do
     for config in $CONFIGS; do
+      name="$AGENT-${config%%:*}-${config##*:}-seed$seed"
+      if [ "$SKIP_PUBLISHED" = 1 ] && [ -f "$PUBLISHED/$task/$name/records.sqlite" ]; then
+        echo "skip $task $name: published in $PUBLISHED" >&2; continue
+      fi
       echo "$task ${config%%:*} ${config##*:} $seed"
     done
   done
