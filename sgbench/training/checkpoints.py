@@ -135,7 +135,9 @@ def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
     model.get_parameters = actor_only
     model._get_torch_save_params = lambda: (["policy"], [])
     dst = out / "model.zip"
-    model.save(dst, exclude=["get_parameters", "_get_torch_save_params"])  # not the overrides themselves
+    # not the overrides themselves, nor the last training observations (a fifth of the file; acting never reads them)
+    model.save(dst, exclude=["get_parameters", "_get_torch_save_params", "_last_obs", "_last_original_obs",
+                             "_last_episode_starts", "ep_info_buffer", "ep_success_buffer"])
     sidecar_path(dst).write_text(json.dumps(dict(meta, exported_from=str(src)), indent=2, sort_keys=True))
     for name in ("episodes.csv", "curriculum.png", "success.png"):
         if (src.parent / name).exists():
