@@ -500,35 +500,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_validity)
 
+    def agent_run_args(p, out: str, checkpoint_help: str):
+        """What ``evaluate`` and ``robustness`` share: the agent, its graph encoder's and its training's
+        options, the seeds and the checkpoint, the workers and the folder."""
+        p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
+        p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
+        p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+        p.add_argument("--track", default="state", choices=["state", "rgb"])
+        p.add_argument("--seeds", default="0", help="training seeds, e.g. 0,1,2")
+        p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
+        p.add_argument("--checkpoint", default=None, help=checkpoint_help)
+        p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
+                       help="(trainable agents) override a training hyper-parameter, e.g. distill_steps=500")
+        p.add_argument("--retrain", action="store_true",
+                       help="train even where baselines/checkpoints/ ships a checkpoint for this configuration")
+        p.add_argument("--workers", type=int, default=1)
+        p.add_argument("--episodes", type=int, default=None, metavar="K",
+                       help="a representative subset of K episodes (stratified over distances and layouts; the same K "
+                            "always the same episodes)")
+        p.add_argument("--out", default=out)
+        p.add_argument("--quiet", action="store_true")
+
     p = sub.add_parser("evaluate", help="run the standard protocol and record every episode")
     p.add_argument("--task", required=True)
     p.add_argument("--agent", required=True, help="sgbench list agents")
     p.add_argument("--builder", default="ground-truth")
     p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--encoder", default="none")
-    p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
-    p.add_argument("--track", default="state", choices=["state", "rgb"])
-    p.add_argument("--seeds", default="0", help="training seeds, e.g. 0,1,2")
-    p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
-    p.add_argument("--checkpoint", default=None, help="test this trained agent instead of training one")
-    p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--episodes", type=int, default=None, metavar="K",
-                   help="a representative subset of K episodes (stratified over distances and layouts; the same K "
-                        "always the same episodes)")
-    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                   help="(trainable agents) override a training hyper-parameter, e.g. distill_steps=500")
+    agent_run_args(p, "runs/eval", "test this trained agent instead of training one")
     p.add_argument("--protocol", type=int, default=1,
                    help="1: the paper's fixed scenes; 2: layouts that vary, trained on train layouts (tasks/v2/)")
     p.add_argument("--split", default=None,
                    help="(protocol 2) val: for choosing settings; test (default): for reporting, never for choosing")
-    p.add_argument("--out", default="runs/eval")
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
-    p.add_argument("--retrain", action="store_true",
-                   help="train even where baselines/checkpoints/ ships a checkpoint for this configuration")
-    p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("train", help="train sac-cirl (the paper's method) or dagger; rerun the same command to resume")
@@ -592,21 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--train-builder", default=None,
                    help="(trainable agents) the graphs it is trained on (default: the checkpoint's, else ground-truth)")
     p.add_argument("--train-builder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
-    p.add_argument("--track", default="state", choices=["state", "rgb"])
-    p.add_argument("--seeds", default="0", help="training seeds, e.g. 0,1,2")
-    p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
-    p.add_argument("--checkpoint", default=None, help="sweep this trained agent instead of training one")
-    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                   help="(trainable agents) override a training hyper-parameter")
-    p.add_argument("--retrain", action="store_true",
-                   help="train even where baselines/checkpoints/ ships a checkpoint for this configuration")
-    p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--episodes", type=int, default=None, metavar="K", help="a representative subset of K episodes")
-    p.add_argument("--out", default="runs/robustness")
-    p.add_argument("--quiet", action="store_true")
+    agent_run_args(p, "runs/robustness", "sweep this trained agent instead of training one")
     p.set_defaults(func=_cmd_robustness, protocol=2, split="test", backend="local", video=0)
 
     p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")

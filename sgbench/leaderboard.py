@@ -291,7 +291,11 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
              "with them.\n")
     intro += f"\n{STATS_EXPLANATION}\n"
     readme = out / "README.md"
-    extra = out / "NOTES.md"
+    # hand-written parts of a board: CLAIMS.md opens it (what the results say), NOTES.md closes it
+    claims, extra = out / "CLAIMS.md", out / "NOTES.md"
+    if claims.exists():
+        title, rest = intro.split("\n\n", 1)
+        intro = f"{title}\n\n{claims.read_text().rstrip()}\n\n## How to read the tables\n\n{rest}"
     notes = f"\n{extra.read_text()}" if extra.exists() else ""
     body = intro + "\n" + ("\n".join(sections) if sections else "No records yet.\n") + notes
     _atomic(readme, lambda tmp: Path(tmp).write_text(body))

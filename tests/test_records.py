@@ -166,5 +166,12 @@ def test_leaderboard_never_mixes_tracks_and_marks_budgets(tmp_path):
     md = (tmp_path / "board" / "pole-state-v1.md").read_text()
     assert "1,000 †" in md and "sac-cirl" in md
     assert pd.read_csv(tmp_path / "board" / "pole-state-v1.csv").shape[0] == 1
+    # a board's hand-written claims open its README, its notes close it; the tables stay in between
+    (tmp_path / "board" / "CLAIMS.md").write_text("## What the paper claims\n\n| claim | evidence |\n")
+    (tmp_path / "board" / "NOTES.md").write_text("## Notes\n\nclosing words\n")
+    write_leaderboard(frame, tmp_path / "board")
+    readme = (tmp_path / "board" / "README.md").read_text()
+    assert readme.startswith("# sgbench leaderboard\n\n## What the paper claims")
+    assert readme.index("What the paper claims") < readme.index("## pole (state track") < readme.index("closing words")
     # the same database found twice counts once
     assert len(load_records([tmp_path, tmp_path / "a" / "records.sqlite"])) == len(frame)
