@@ -23,6 +23,8 @@ for db in "$GRID"/*/*/records.sqlite runs/validity/*/records.sqlite; do
   want=$(sqlite3 "$db" "SELECT COALESCE(SUM(set_size), 0) FROM runs")
   if [ "$n" -gt 0 ] && [ "$n" -ge "$want" ]; then  # a whole run (every split it has) only
     name=$(echo "${db%/records.sqlite}" | sed "s#^$GRID/##; s#^runs/validity/#reference/#")
+    if [ -f "$DEST/$name/records.sqlite" ] && [ "$(sqlite3 "$DEST/$name/records.sqlite" \
+        "SELECT COUNT(*) FROM episodes")" = "$n" ]; then continue; fi   # published already: keep its bytes
     mkdir -p "$DEST/$name"
     sqlite3 "$db" ".backup '$DEST/$name/records.sqlite'"
     sqlite3 "$DEST/$name/records.sqlite" "PRAGMA journal_mode=DELETE; VACUUM;" > /dev/null
