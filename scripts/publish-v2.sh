@@ -28,18 +28,21 @@ for db in "$GRID"/*/*/records.sqlite runs/validity/*/records.sqlite; do
     mkdir -p "$DEST/$name"
     sqlite3 "$db" ".backup '$DEST/$name/records.sqlite'"
     sqlite3 "$DEST/$name/records.sqlite" "PRAGMA journal_mode=DELETE; VACUUM;" > /dev/null
-    ckpt=$(sqlite3 "$db" "SELECT checkpoint FROM runs WHERE checkpoint IS NOT NULL LIMIT 1")
-    builder=$(sqlite3 "$db" "SELECT builder FROM runs LIMIT 1")
-    agent=$(sqlite3 "$db" "SELECT agent FROM runs LIMIT 1")
-    encoder=$(sqlite3 "$db" "SELECT encoder FROM runs LIMIT 1")
+    IFS='|' read -r ckpt builder agent encoder < <(sqlite3 "$db" \
+        "SELECT COALESCE(checkpoint, ''), builder, agent, encoder FROM runs ORDER BY checkpoint IS NULL LIMIT 1")
     if [ -n "$ckpt" ] && [ -f "$ckpt" ] && [[ " $SHIP_BUILDERS " == *" $builder "* ]] \
         && [[ " $SHIP_ENCODERS " == *" $encoder "* ]]; then
       run=$(basename "$(dirname "$ckpt")"); run=${run#"$agent-"}   # <task>-<builder>-<encoder>-<track>-v2-seed<S>
       ship="baselines/checkpoints/$agent/$run"
-      [ -f "$ship/model.zip" ] || "$PYTHON" -c "import sys; from sgbench.training.checkpoints import export_checkpoint; \
-export_checkpoint(sys.argv[1], sys.argv[2])" "$ckpt" "$ship"
-      sha=$("$PYTHON" -c "import sys; from sgbench.records import checkpoint_sha256; print(checkpoint_sha256(sys.argv[1]))" \
-            "$ship/model.zip")
+      sha=$("$PYTHON" - "$ckpt" "$ship" <<'PY'
+import sys
+from pathlib import Path
+from sgbench.records import checkpoint_sha256
+from sgbench.training.checkpoints import export_checkpoint
+src, ship = sys.argv[1], Path(sys.argv[2])
+print(checkpoint_sha256(ship / "model.zip" if (ship / "model.zip").exists() else export_checkpoint(src, ship)))
+PY
+)
       sqlite3 "$DEST/$name/records.sqlite" "UPDATE runs SET checkpoint='$ship/model.zip', checkpoint_sha256='$sha'; VACUUM;"
     fi
   fi
