@@ -146,12 +146,15 @@ def _cmd_bench(args) -> int:
         from sgbench.bench.env import bench_env
 
         results = bench_env(task=args.task, camera_size=args.camera_size, steps=args.steps, rounds=args.rounds,
-                            progress=(lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else None)
-        print(f"sgbench bench env: task {args.task}, camera {args.camera_size}x{args.camera_size}, one process, "
-              f"median of {args.rounds} rounds of {args.steps} steps")
-        print(f"{'track':6s} {'env steps/s':>12s} {'bare SAPIEN steps/s':>20s} {'ratio':>6s} {'reset ms':>9s}")
+                            progress=(lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else None,
+                            protocol=args.protocol)
+        print(f"sgbench bench env: task {args.task} (protocol v{args.protocol}), camera {args.camera_size}x"
+              f"{args.camera_size}, one process, median of {args.rounds} rounds of {args.steps} steps")
+        print(f"{'track':6s} {'env steps/s':>12s} {'bare SAPIEN steps/s':>20s} {'ratio':>6s} {'reset ms':>9s}"
+              + (f" {'cached-layout reset ms':>23s}" if args.protocol == 2 else ""))
         for r in results:
-            print(f"{r.track:6s} {r.env_steps_per_s:12.0f} {r.bare_steps_per_s:20.0f} {r.ratio:6.2f} {r.reset_ms:9.1f}")
+            print(f"{r.track:6s} {r.env_steps_per_s:12.0f} {r.bare_steps_per_s:20.0f} {r.ratio:6.2f} {r.reset_ms:9.1f}"
+                  + (f" {r.reset_cached_ms:23.1f}" if args.protocol == 2 else ""))
         if args.json:
             Path(args.json).write_text(json.dumps([r.as_dict() for r in results], indent=2))
         return 0
@@ -193,9 +196,10 @@ def _cmd_bench(args) -> int:
         say = (lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else (lambda m: None)
         agent = args.agent or "dagger"
         r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
-                        text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say, agent=agent)
-        print(f"sgbench bench train: {agent} on {r['task']} ({r['encoder']} encoder, {r['features']} features), "
-              f"{r['steps']} steps, one process")
+                        text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say, agent=agent,
+                        protocol=args.protocol)
+        print(f"sgbench bench train: {agent} on {r['task']} (protocol v{args.protocol}, {r['encoder']} encoder, "
+              f"{r['features']} features), {r['steps']} steps, one process")
         print(f"  {agent} {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}")
         if r["distill"]:
@@ -632,6 +636,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=["env", "graph", "eval", "train"])
     p.add_argument("--task", default="pole")
     p.add_argument("--camera-size", type=int, default=64)
+    p.add_argument("--protocol", type=int, choices=[1, 2], default=1,
+                   help="(env, train) protocol: 1, the paper's fixed scenes; 2, a new train layout every episode")
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--json", default=None, help="also write the results as JSON")

@@ -41,6 +41,15 @@ def test_bench_env_reports_both_tracks(tmp_path, capsys):
     assert "bare SAPIEN" in capsys.readouterr().out
 
 
+def test_bench_env_times_v2_resets_against_cached_layout_resets(tmp_path, capsys):
+    path = tmp_path / "bench.json"
+    assert main(["bench", "env", "--task", "two-wall", "--protocol", "2", "--steps", "200", "--rounds", "1",
+                 "--quiet", "--json", str(path)]) == 0
+    for r in json.loads(path.read_text()):
+        assert r["protocol"] == 2 and r["reset_ms"] > 0 and r["reset_cached_ms"] > 0
+    assert "cached-layout reset ms" in capsys.readouterr().out
+
+
 def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     path = tmp_path / "train.json"
     assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--quiet", "--json", str(path),

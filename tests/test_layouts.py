@@ -53,6 +53,20 @@ def test_splits_are_disjoint_and_sets_use_their_own():
         split_of(-1)
 
 
+FROZEN_LAYOUTS = {  # content hashes (first 16 hex digits) of one train, val and test layout per task, as published
+    "pole": ["d95ac0fb38cfebc0", "35aa7043da4c7140", "ceb3473252a06d46"],
+    "two-wall": ["e015b2866dd01e47", "96aff594e67fd857", "25f60c3801614c85"],
+    "random-chairs": ["97af1fdca6b74081", "026f2781ce255680", "5f17741d20d7b3ce"],
+}
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_layouts_are_frozen(task):
+    """A faster generator must draw the very layouts the published records were played on."""
+    spec = get_task_spec(task, 2)
+    assert [make_layout(spec, k).content_hash[:16] for k in (7, 1_000_003, 2_000_011)] == FROZEN_LAYOUTS[task]
+
+
 def test_set_sizes_meet_the_protocol():
     for task in TASKS:
         val = load_episode_set(task, protocol="2", split="val")

@@ -8,6 +8,10 @@ what the env's Python layers cost.
 
 The actions turn the robot in place (random yaw rate, zero forward speed), so no episode
 ends inside a timed window; episodes are reset between windows, and resets are timed apart.
+On protocol v2 (``protocol=2``, train layouts) every window's first reset draws a new layout,
+which is generated then (:func:`sgbench.sim.layouts.make_layout`); the second reset, onto the
+same layout (generated already, cached), is the bare reset beside it: the difference is what
+generating a layout costs each training episode.
 """
 
 from __future__ import annotations
@@ -31,6 +35,10 @@ class EnvBenchResult:
     env_steps_per_s: float
     bare_steps_per_s: float
     reset_ms: float
+    """Median reset, ms: on v2 onto a new layout (generating it)."""
+    reset_cached_ms: float
+    """Median reset onto a layout generated already (on v1: the same as ``reset_ms``)."""
+    protocol: int = 1
 
     @property
     def ratio(self) -> float:
@@ -76,25 +84,28 @@ def _time_bare(env: NavigationGymEnv, actions: np.ndarray, render: bool) -> floa
 
 
 def bench_env(task: str = "pole", tracks=("state", "rgb"), camera_size: int = 64, steps: int = 2000,
-              rounds: int = 3, seed: int = 0, progress=None) -> list[EnvBenchResult]:
+              rounds: int = 3, seed: int = 0, progress=None, protocol: int = 1) -> list[EnvBenchResult]:
     """Median steps/s of env and bare SAPIEN over ``rounds`` interleaved windows per track."""
     results = []
     window = 500
-    for track in tracks:
-        env = NavigationGymEnv(task=task, track=track, camera_size=camera_size)
-        env.reset(seed=seed)
+    for k, track in enumerate(tracks):
+        episodes = seed + 100_000 * k  # each track its own episodes (on v2: layouts not generated, cached, already)
+        env = NavigationGymEnv(task=task, track=track, camera_size=camera_size, protocol=protocol, split="train")
+        env.reset(seed=episodes)
         for a in _actions(50, seed):  # warm-up: shader compile, caches
             env.step(a)
-        env_rates, bare_rates, reset_times = [], [], []
+        env_rates, bare_rates, reset_times, cached_times = [], [], [], []
         for r in range(rounds):
             actions = _actions(steps, seed + r)
             env_time = bare_time = 0.0
             for i in range(0, steps, window):
                 t0 = time.perf_counter()
-                env.reset(seed=seed + r * 1000 + i)
+                env.reset(seed=episodes + r * 1000 + i)
                 reset_times.append(time.perf_counter() - t0)
                 env_time += _time_env(env, actions[i:i + window])
-                env.reset(seed=seed + r * 1000 + i)
+                t0 = time.perf_counter()
+                env.reset(seed=episodes + r * 1000 + i)  # the same episode again: its layout is cached
+                cached_times.append(time.perf_counter() - t0)
                 bare_time += _time_bare(env, actions[i:i + window], render=track == "rgb")
             env_rates.append(steps / env_time)
             bare_rates.append(steps / bare_time)
@@ -102,5 +113,6 @@ def bench_env(task: str = "pole", tracks=("state", "rgb"), camera_size: int = 64
                 progress(f"{track}: round {r + 1}/{rounds}: env {env_rates[-1]:.0f} steps/s, bare {bare_rates[-1]:.0f} steps/s")
         env.close()
         results.append(EnvBenchResult(task, track, camera_size, statistics.median(env_rates),
-                                      statistics.median(bare_rates), 1000 * statistics.median(reset_times)))
+                                      statistics.median(bare_rates), 1000 * statistics.median(reset_times),
+                                      1000 * statistics.median(cached_times), protocol))
     return results

@@ -50,7 +50,8 @@ class _FreeEnv(gym.Env):
 
 
 def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, text_encoder: str | None = None,
-                learning_starts: int = 200, hyper: dict | None = None, progress=print, agent: str = "dagger") -> dict:
+                learning_starts: int = 200, hyper: dict | None = None, progress=print, agent: str = "dagger",
+                protocol: int = 1) -> dict:
     """Steps/s of the agent's training and of the bare SB3 SAC, and the agent's time split (shares of wall time)."""
     import torch
     from stable_baselines3 import SAC
@@ -66,7 +67,8 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
     settings = TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
                              budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
-                                                               checkpoint_every=10 * steps), agent=agent)
+                                                               checkpoint_every=10 * steps), agent=agent,
+                             protocol=protocol)
     hyper, _ = resolve_hyper(settings)
     totals: dict[str, float] = defaultdict(float)
     real = (CirlSAC.train, CirlSAC._behaviour_cloning_step, training_run.make_env, OracleAgent.label)
@@ -135,7 +137,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
                        bare_steps_per_s=n / bare_fit_s, ratio=bare_fit_s / float(distill_s))
     ours_steps_per_s = steps / learn_s
     bare_steps_per_s = steps / bare_s
-    return dict(task=task, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
+    return dict(task=task, protocol=protocol, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
                 ratio=ours_steps_per_s / bare_steps_per_s, distill=distill,
                 share={"environment": (totals["environment"] - totals["expert_labels"]) / learn_s,

@@ -424,6 +424,19 @@ class GridPlanner:
             raise IndexError(f"target_index {target_index} out of range: the planner has {self.num_targets} targets")
         return t
 
+    def _free_cells_near(self, xy: np.ndarray) -> np.ndarray:
+        """Flat indices (ascending) of the free cells in the square of cells that holds every
+        cell centre within ``max_snap`` of ``xy``."""
+        reach = self.max_snap / self.resolution
+        fx, fy = xy[0] / self.resolution - 0.5, xy[1] / self.resolution - 0.5  # in cell-centre units
+        i0, i1 = max(0, math.floor(fx - reach) - 1), min(self.shape[0], math.ceil(fx + reach) + 2)
+        j0, j1 = max(0, math.floor(fy - reach) - 1), min(self.shape[1], math.ceil(fy + reach) + 2)
+        if i0 >= i1 or j0 >= j1:
+            return self._free_flat[:0]
+        block = self.free[i0:i1, j0:j1]
+        ii, jj = np.nonzero(block)  # row-major: ascending flat index, as the grid is x-major
+        return (ii + i0) * self.shape[1] + (jj + j0)
+
     def _snap(self, start: np.ndarray, t: int) -> int:
         """The flat index of the free cell where a path from ``start`` joins the grid.
 
@@ -435,11 +448,13 @@ class GridPlanner:
         """
         if not np.all(np.isfinite(start)):
             raise PlanningError(f"start {start.tolist()} is not finite")
-        free = self._free_flat
+        free = self._free_cells_near(start)  # ascending, as in _free_flat: the stable sort below sees the same order
         d = np.linalg.norm(self._flat_centers[free] - start, axis=1)
         near = d <= self.max_snap
         clearance = float(self.plan.clearance(start))
         if not near.any():
+            free = self._free_flat  # for the message: the nearest free cell anywhere
+            d = np.linalg.norm(self._flat_centers[free] - start, axis=1)
             nearest = f"{d.min():.2f} m" if d.size else "none"
             raise PlanningError(
                 f"start ({start[0]:.3f}, {start[1]:.3f}) is not admissible: clearance {clearance:.3f} m, no free cell "

@@ -66,6 +66,11 @@ def errors(x: float, y: float, yaw: float, target_xy) -> tuple[float, float]:
     return dist, angle
 
 
+_START_CHUNK = 64
+"""Candidate start positions tested at a time (all ``max_tries`` are drawn up front, so the
+random stream does not depend on it)."""
+
+
 def sample_start_pose(
     plan: FloorPlan,
     target_xy,
@@ -91,15 +96,18 @@ def sample_start_pose(
     alphas = rng.uniform(0.0, 2 * math.pi, size=max_tries)
     sides = rng.choice([-1.0, 1.0], size=max_tries)
     xy = np.asarray(target_xy, dtype=np.float64)[:2] + distance * np.stack([np.cos(alphas), np.sin(alphas)], -1)
-    free = plan.is_free(xy, robot_radius + START_MARGIN)
-    hits = np.flatnonzero(free)
-    if hits.size == 0:
+    i = None
+    for lo in range(0, max_tries, _START_CHUNK):  # the first admissible alpha, usually in the first chunk
+        free = plan.is_free(xy[lo:lo + _START_CHUNK], robot_radius + START_MARGIN)
+        if free.any():
+            i = lo + int(np.argmax(free))
+            break
+    if i is None:
         raise StartPoseError(
             f"no admissible start pose at R={distance:.2f} m, phi={heading_error:.2f} rad around target "
             f"({target_xy[0]:.2f}, {target_xy[1]:.2f}) after {max_tries} tries: the circle of radius R "
             f"lies inside walls or obstacles (robot radius {robot_radius} m)"
         )
-    i = int(hits[0])
     x, y = xy[i]
     to_target = math.atan2(target_xy[1] - y, target_xy[0] - x)
     yaw = float(wrap_angle(to_target + sides[i] * heading_error))

@@ -9,6 +9,7 @@ occupied space for a disc-shaped robot.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Iterable, Literal
 
@@ -72,9 +73,39 @@ class FloorPlan:
         xy = np.asarray(xy, dtype=np.float64)
         w, d = self.size
         best = np.minimum.reduce([xy[..., 0], w - xy[..., 0], xy[..., 1], d - xy[..., 1]])
-        for fp in self.footprints:
-            best = np.minimum(best, fp.signed_distance(xy))
+        for sd in self._signed_distances_by_kind(xy):
+            best = np.minimum(best, sd.min(axis=-1))
         return best
+
+    def _signed_distances_by_kind(self, xy: np.ndarray) -> list[np.ndarray]:
+        """``(..., B)`` to the boxes and ``(..., C)`` to the circles, each only if there are any:
+        every footprint in one broadcast, with the arithmetic of :meth:`Footprint.signed_distance`."""
+        boxes, circles = self._stacked
+        out = []
+        if boxes is not None:
+            centers, cos, sin, half = boxes
+            p = xy[..., None, :] - centers
+            local = np.stack([cos * p[..., 0] + sin * p[..., 1], -sin * p[..., 0] + cos * p[..., 1]], axis=-1)
+            q = np.abs(local) - half
+            out.append(np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(np.max(q, axis=-1), 0.0))
+        if circles is not None:
+            centers, radii = circles
+            out.append(np.linalg.norm(xy[..., None, :] - centers, axis=-1) - radii)
+        return out
+
+    @functools.cached_property
+    def _stacked(self):
+        """The footprints as arrays: boxes (centres (B, 2), cos yaw (B,), sin yaw (B,), half extents
+        (B, 2)) and circles (centres (C, 2), radii (C,)); ``None`` for a kind the plan lacks."""
+        boxes = [fp for fp in self.footprints if fp.kind != "circle"]
+        circles = [fp for fp in self.footprints if fp.kind == "circle"]
+        box_arrays = None if not boxes else (
+            np.array([fp.center for fp in boxes], dtype=np.float64),
+            np.array([np.cos(fp.yaw) for fp in boxes]), np.array([np.sin(fp.yaw) for fp in boxes]),
+            np.array([fp.half_extent for fp in boxes], dtype=np.float64))
+        circle_arrays = None if not circles else (
+            np.array([fp.center for fp in circles], dtype=np.float64), np.array([fp.radius for fp in circles]))
+        return box_arrays, circle_arrays
 
     def is_free(self, xy: np.ndarray, radius: float) -> np.ndarray:
         """Whether a disc of ``radius`` metres centred at ``xy`` touches nothing."""

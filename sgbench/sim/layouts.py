@@ -22,6 +22,7 @@ platform's floating point. Units are metres and radians, map frame.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import threading
@@ -122,8 +123,16 @@ def _rot(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+@functools.lru_cache(maxsize=4096)
 def _boundary(fp: Footprint, step: float = 0.03) -> np.ndarray:
-    """Points (K, 2) on a footprint's boundary, at most ``step`` metres apart."""
+    """Points (K, 2) on a footprint's boundary, at most ``step`` metres apart (read-only: cached
+    per footprint, as the placement loops measure every candidate against the same obstacles)."""
+    points = _boundary_points(fp, step)
+    points.setflags(write=False)
+    return points
+
+
+def _boundary_points(fp: Footprint, step: float) -> np.ndarray:
     if fp.kind == "circle":
         n = max(8, int(math.ceil(2 * math.pi * fp.radius / step)))
         a = np.arange(n) * 2 * math.pi / n
@@ -152,6 +161,26 @@ def _wall_clearance(fp: Footprint, size) -> float:
     return float(np.minimum.reduce([pts[:, 0], w - pts[:, 0], pts[:, 1], d - pts[:, 1]]).min())
 
 
+def _circumradius(fp: Footprint) -> float:
+    """Radius (m) of the smallest disc about a footprint's centre that holds it."""
+    return fp.radius if fp.kind == "circle" else math.hypot(*fp.half_extent)
+
+
+def _apart(a: Footprint, b: Footprint, gap: float) -> bool:
+    """``footprint_gap(a, b) >= gap``, without sampling boundaries where the centres alone settle it."""
+    if math.dist(a.center, b.center) - _circumradius(a) - _circumradius(b) >= gap + 1e-9:
+        return True  # every boundary point of one lies farther than gap from the other
+    return footprint_gap(a, b) >= gap
+
+
+def _inside_room(fp: Footprint, size, margin: float) -> bool:
+    """``_wall_clearance(fp, size) >= margin``, without sampling the boundary where the centre alone settles it."""
+    (x, y), (w, d) = fp.center, size
+    if min(x, w - x, y, d - y) - _circumradius(fp) >= margin + 1e-9:
+        return True
+    return _wall_clearance(fp, size) >= margin
+
+
 def _with_pose(obj: ObjectSpec, center, yaw: float) -> ObjectSpec:
     return obj.model_copy(update=dict(center=[round(float(center[0]), _ROUND), round(float(center[1]), _ROUND)],
                                       yaw=round(float(yaw), _ROUND)))
@@ -174,10 +203,9 @@ def _draw(spec: TaskSpec, rng: np.random.Generator, layout: int) -> TaskSpec:
         for _ in range(50):
             cand = _place(rule, obj, objects, side_of, size, rng)
             fp = cand.footprint
-            clear = _wall_clearance(fp, size)
-            if clear < rule.margin - 1e-3:
+            if not _inside_room(fp, size, rule.margin - 1e-3):
                 continue
-            if all(footprint_gap(fp, other) >= lay.gap for other in footprints):
+            if all(_apart(fp, other, lay.gap) for other in footprints):
                 break
         else:
             raise _Rejected(f"no place for {rule.id!r}")
@@ -288,6 +316,9 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
             continue
     if not paths:
         raise _Rejected("no chair-free path to block")
+    # every path's points in one array: a candidate is scored by one signed-distance call
+    points = np.concatenate(paths)
+    first = np.cumsum([0] + [len(p) for p in paths[:-1]])  # where each path starts in ``points``
     chairs, taken = [], list(footprints)
     for _ in range(count):
         best, best_score = None, -1
@@ -298,9 +329,9 @@ def _chairs(spec: TaskSpec, objects: dict, targets: list[dict], footprints: list
             centre = np.array([np.interp(at, lengths, path[:, 0]), np.interp(at, lengths, path[:, 1])])
             yaw, colour = rng.uniform(-math.pi, math.pi), rule.colors[int(rng.integers(len(rule.colors)))]
             fp = _chair_footprint(spec, centre, yaw)
-            if _wall_clearance(fp, size) < 0 or any(footprint_gap(fp, o) < spec.layouts.gap for o in taken):
+            if not _inside_room(fp, size, 0.0) or not all(_apart(fp, o, spec.layouts.gap) for o in taken):
                 continue
-            score = sum(bool((fp.signed_distance(p) < ROBOT_RADIUS).any()) for p in paths)
+            score = int(np.logical_or.reduceat(fp.signed_distance(points) < ROBOT_RADIUS, first).sum())  # paths it meets
             if score > best_score:
                 best, best_score = (centre, yaw, colour, fp), score
         if best is None:
