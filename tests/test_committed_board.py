@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from sgbench.cli import main
 from sgbench.leaderboard import COMMITTED_RECORDS
 
@@ -20,3 +22,22 @@ def test_a_new_run_prints_beside_every_committed_row(tmp_path, capsys):
     assert main(["leaderboard", str(mine), "--no-committed", "--out", str(tmp_path / "alone")]) == 0
     alone = capsys.readouterr().out
     assert "| random |" in alone and "| dagger |" not in alone
+
+
+def test_committed_rows_name_the_shipped_checkpoints_by_their_hash():
+    """A committed row that names a file in baselines/checkpoints/ carries that file's SHA-256,
+    so a user's `sgbench evaluate` of the shipped checkpoint is the committed run, not a clash."""
+    import sqlite3
+
+    from sgbench.records import checkpoint_sha256
+
+    root = Path(__file__).resolve().parents[1]
+    checked = 0
+    for db in sorted((root / "leaderboard" / "v2" / "records").glob("*/*/records.sqlite")):
+        with sqlite3.connect(db) as con:
+            for path, sha in con.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE checkpoint IS NOT NULL"):
+                if path.startswith("baselines/checkpoints/"):
+                    assert (root / path).exists(), f"{db}: names {path}, which is not shipped"
+                    assert checkpoint_sha256(root / path) == sha, f"{db}: {path} is not the file it was played with"
+                    checked += 1
+    assert checked >= 20

@@ -732,6 +732,10 @@ def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
     settings, path = trained
     out = export_checkpoint(path, tmp_path / "shipped")
     assert out.stat().st_size < 0.3 * (settings.run_dir() / "model.zip").stat().st_size
+    import zipfile
+
+    with zipfile.ZipFile(out) as z:  # deflated (SB3 stores its members uncompressed)
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED} and z.testzip() is None
     assert read_sidecar(out)["steps_done"] == read_sidecar(path)["steps_done"]
     assert (tmp_path / "shipped" / "curriculum.png").exists()
     a, b = CirlSAC.load(path, device="cpu"), CirlSAC.load(out, device="cpu")

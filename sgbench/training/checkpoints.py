@@ -111,10 +111,28 @@ SHIPPED_DIR = BASELINES_DIR / "checkpoints"
 """Where the repository ships trained checkpoints (``baselines/checkpoints/<agent>/<run name>/model.zip``)."""
 
 
+def deflate_zip(path: str | Path) -> None:
+    """Rewrite the zip at ``path`` with its members deflated (SB3 stores them uncompressed; a
+    shipped actor's weights and observation space deflate to about half). The members' bytes,
+    and so the loaded model, are unchanged; the file is replaced in one rename."""
+    import os
+    import zipfile
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".deflating")
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED,
+                                                        compresslevel=9) as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            info.compress_type = zipfile.ZIP_DEFLATED  # names, dates and attributes as they were
+            dst.writestr(info, data)
+    os.replace(tmp, path)
+
+
 def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
     """Write ``checkpoint`` (a final ``model.zip``) to ``out_dir/model.zip`` with the actor's
-    weights only (no critics, no optimizer state: a tenth of the size), its sidecar and its
-    training plots.
+    weights only (no critics, no optimizer state: a tenth of the size), deflated (half again),
+    its sidecar and its training plots.
 
     The result acts exactly like the original (acting reads the actor alone); it cannot
     resume training (its critics load as new). This is how ``baselines/checkpoints/`` is
@@ -138,6 +156,7 @@ def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
     # not the overrides themselves, nor the last training observations (a fifth of the file; acting never reads them)
     model.save(dst, exclude=["get_parameters", "_get_torch_save_params", "_last_obs", "_last_original_obs",
                              "_last_episode_starts", "ep_info_buffer", "ep_success_buffer"])
+    deflate_zip(dst)
     sidecar_path(dst).write_text(json.dumps(dict(meta, exported_from=str(src)), indent=2, sort_keys=True))
     for name in ("episodes.csv", "curriculum.png", "success.png"):
         if (src.parent / name).exists():
