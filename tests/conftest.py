@@ -3,6 +3,8 @@ import os
 import pytest
 
 os.environ.setdefault("LP_NUM_THREADS", "1")
+# tests generate their layouts (the store's own tests turn it on in a temporary folder)
+os.environ["SGBENCH_LAYOUT_STORE"] = "off"
 
 
 @pytest.fixture

@@ -239,3 +239,42 @@ def test_v2_ids_make_the_layout_tasks_and_round_trip_through_the_spec():
             again.close()
     finally:
         env.close()
+
+
+def test_layout_store_shares_generated_layouts_between_processes(tmp_path, monkeypatch):
+    """A layout generated once is read back (by this or any process) as the very same spec; a
+    spoilt file is generated again; a store that cannot be written costs nothing but time."""
+    import sgbench.sim.layouts as layouts
+    from sgbench.sim import layout_store
+
+    spec = get_task_spec("two-wall", 2)
+    monkeypatch.setenv("SGBENCH_LAYOUT_STORE", str(tmp_path / "store"))
+    monkeypatch.setattr(layouts, "_CACHE", type(layouts._CACHE)())
+    made = make_layout(spec, 1_000_017)
+    stored = list((tmp_path / "store" / layout_store.generator_hash()).glob("*/1000017.json"))
+    assert len(stored) == 1
+
+    def no_generation(*args):
+        raise AssertionError("generated again")
+
+    layouts._CACHE.clear()
+    with monkeypatch.context() as m:
+        m.setattr(layouts, "_make_layout", no_generation)
+        again = make_layout(spec, 1_000_017)  # from the disk, as another process would
+    assert again.content_hash == made.content_hash and again.layout == 1_000_017
+    assert again.model_dump() == made.model_dump()
+
+    stored[0].write_text('{"name": "half a fi')  # a spoilt file: generated again and replaced
+    layouts._CACHE.clear()
+    assert make_layout(spec, 1_000_017).content_hash == made.content_hash
+    assert json.loads(stored[0].read_text())["layout"] == 1_000_017
+
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("SGBENCH_LAYOUT_STORE", str(blocked))  # cannot be written: memory only
+    layouts._CACHE.clear()
+    assert make_layout(spec, 1_000_018).layout == 1_000_018
+    assert blocked.read_text() == "not a folder"
+
+    monkeypatch.setenv("SGBENCH_LAYOUT_STORE", "off")
+    assert layout_store.store_root() is None

@@ -31,6 +31,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from sgbench.sim import layout_store
 from sgbench.sim.episode import DISTANCE_LEVELS, StartPoseError, sample_start_pose
 from sgbench.sim.geometry import FloorPlan, Footprint
 from sgbench.sim.robot import ROBOT_RADIUS
@@ -77,7 +78,8 @@ def layout_seed(spec: TaskSpec, layout: int) -> int:
 
 
 def make_layout(spec: TaskSpec, layout: int) -> TaskSpec:
-    """Layout ``layout`` of the protocol-v2 task ``spec`` (cached per spec content and id).
+    """Layout ``layout`` of the protocol-v2 task ``spec`` (cached per spec content and id, in
+    memory and on disk: :mod:`sgbench.sim.layout_store`).
 
     :raises LayoutError: when ``layouts.max_tries`` draws are all inadmissible.
     """
@@ -90,7 +92,10 @@ def make_layout(spec: TaskSpec, layout: int) -> TaskSpec:
         if key in _CACHE:
             _CACHE.move_to_end(key)
             return _CACHE[key]
-    made = _make_layout(spec, int(layout))
+    made = layout_store.load(spec.content_hash, int(layout))  # generated already, by any process
+    if made is None:
+        made = _make_layout(spec, int(layout))
+        layout_store.save(spec.content_hash, int(layout), made)
     with _CACHE_LOCK:
         _CACHE[key] = made
         while len(_CACHE) > _CACHE_SIZE:
