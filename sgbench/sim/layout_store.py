@@ -8,7 +8,8 @@ draws the same ids: the first generates them, the others read them from here.
 
 A stored layout is its spec as JSON (``TaskSpec.model_dump``), under
 ``<root>/<generator>/<spec>/<layout id>.json``: ``generator`` hashes the source of the code
-that generates layouts (this package's layouts, geometry, planner and start-pose modules), so
+that generates layouts (this package's layouts, geometry, planner and start-pose modules) and
+numpy's version, so
 a changed generator never reads another's layouts; ``spec`` is the task spec's content hash.
 A file that does not parse, or whose layout is not the one asked for, is generated again and
 replaced. Writes go to a temporary file renamed into place, so readers in other processes see
@@ -28,8 +29,9 @@ import os
 import tempfile
 from pathlib import Path
 
-GENERATOR_MODULES = ("layouts.py", "geometry.py", "episode.py", "spec.py", "../planning/grid.py")
-"""Sources (relative to ``sgbench/sim/``) whose bytes name the generator."""
+GENERATOR_MODULES = ("layouts.py", "geometry.py", "episode.py", "spec.py", "robot.py", "../planning/grid.py")
+"""Sources (relative to ``sgbench/sim/``) whose bytes name the generator (with numpy's version:
+its random streams and floating point)."""
 
 
 def store_root() -> Path | None:
@@ -45,9 +47,11 @@ def store_root() -> Path | None:
 
 @functools.lru_cache(maxsize=1)
 def generator_hash() -> str:
-    """16 hex digits of SHA-256 over the generator's sources."""
+    """16 hex digits of SHA-256 over the generator's sources and numpy's version."""
+    import numpy
+
     here = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
+    digest = hashlib.sha256(numpy.__version__.encode())
     for name in GENERATOR_MODULES:
         digest.update(name.encode())
         digest.update((here / name).read_bytes())
