@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from sgbench.protocol import ProtocolError, wilson_interval
+from sgbench.records import TRAIN_KEYS
 from sgbench.stats import STATS_EXPLANATION, has_splits, seed_aware_columns, split_labels, split_rank
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
@@ -68,13 +69,21 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
     return frame.drop_duplicates(subset=["run_id", "episode_id"]).reset_index(drop=True)
 
 
+def _options_dict(options) -> dict:
+    """A record's options column (JSON text, a dict or nothing) as a dict."""
+    import json
+
+    if isinstance(options, str):
+        return json.loads(options) if options.strip() else {}
+    return dict(options) if isinstance(options, dict) else {}
+
+
 def _with_options(name: str, options) -> str:
     """``name`` with its non-default options, e.g. ``sac-cirl (curriculum=false)``: rows of one
     name but other options are other configurations and must read differently."""
     import json
 
-    if isinstance(options, str):
-        options = json.loads(options) if options.strip() else {}
+    options = _options_dict(options)
     if not options:
         return str(name)
     return f"{name} ({', '.join(f'{k}={json.dumps(v)}' for k, v in sorted(options.items()))})"
@@ -86,7 +95,9 @@ def _row(g: pd.DataFrame) -> dict:
     per_seed = g.groupby("seed")["success"].mean()
     first = g.iloc[0]
     budget, std = int(first["budget"]), int(first["standard_budget"])
-    row = dict(agent=_with_options(first["agent"], first.get("agent_options")),
+    agent_options = _options_dict(first.get("agent_options"))
+    row = dict(agent=_with_options(first["agent"], agent_options),
+               agent_base=_with_options(first["agent"], {k: v for k, v in agent_options.items() if k not in TRAIN_KEYS}),
                builder=_with_options(first["builder"], first.get("builder_options")),
                encoder=_with_options(first["encoder"], first.get("encoder_options")))
     for level in PAPER_LEVELS:
@@ -247,7 +258,7 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
         for split, table, g in parts:
             stem = f"{task}-{track}-v{version}" + (f"-{split}" if split else "")
             csv = out / f"{stem}.csv"
-            _atomic(csv, lambda tmp: table.to_csv(tmp, index=False))
+            _atomic(csv, lambda tmp: table.drop(columns="agent_base").to_csv(tmp, index=False))
             md_text = markdown_table(table)
             md = out / f"{stem}.md"
             _atomic(md, lambda tmp: Path(tmp).write_text(md_text + "\n"))

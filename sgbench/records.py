@@ -79,6 +79,11 @@ GRAPH_QUALITY_COLUMNS = ("graph_node_precision", "graph_node_recall", "graph_box
 NULL for agents without graphs and for records made before they were kept."""
 
 
+TRAIN_KEYS = ("train_builder", "train_builder_options")
+"""Agent-option keys that say what a trained agent was trained on, where it plays other graphs
+(``sgbench robustness``): the same agent otherwise, e.g. for its graph-free reference."""
+
+
 def checkpoint_sha256(path: str | Path) -> str:
     """SHA-256 of a checkpoint's content: the file's bytes, or a folder's files (names and bytes) in order."""
     import hashlib

@@ -38,12 +38,10 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from sgbench.records import GRAPH_QUALITY_COLUMNS
+from sgbench.records import GRAPH_QUALITY_COLUMNS, TRAIN_KEYS
 
 DEFAULT_LEVELS = (0.0, 0.5, 1.0, 1.5, 2.0)
 """``--levels`` unless given: ground truth to twice the noisy builder's default noise."""
-TRAIN_KEYS = ("train_builder", "train_builder_options")
-"""Agent-option keys that say what an agent was trained on (ignored when matching a ``none`` reference)."""
 QUALITY_AXES = (("graph_node_recall", "node recall"), ("graph_miou", "mIoU"))
 """Quality columns on the plot's x axes (beside the level)."""
 

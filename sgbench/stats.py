@@ -243,13 +243,15 @@ def _base_name(name) -> str:
 
 def graph_free_reference(table: pd.DataFrame, i) -> object | None:
     """The index of row ``i``'s graph-free reference in ``table`` (rows with columns agent,
-    builder, encoder, budget, split): the ``none`` row of the same agent (with its options),
-    budget and split; the one of the same builder if there is one, else builder ``-``, else
-    the only one. None for graph-free rows and where no single reference exists."""
+    builder, encoder, budget, split): the ``none`` row of the same agent (with its options, but
+    for what it was trained on: column ``agent_base`` where the table has it), budget and split;
+    the one of the same builder if there is one, else builder ``-``, else the only one. None for
+    graph-free rows and where no single reference exists."""
     row = table.loc[i]
     if _base_name(row["encoder"]) in GRAPH_FREE:
         return None
-    same = table[(table["encoder"].map(_base_name) == "none") & (table["agent"] == row["agent"])
+    agent = "agent_base" if "agent_base" in table else "agent"
+    same = table[(table["encoder"].map(_base_name) == "none") & (table[agent] == row[agent])
                  & (table["budget"] == row["budget"]) & (table["split"] == row["split"])]
     for pick in (same[same["builder"] == row["builder"]], same[same["builder"] == "-"], same):
         if len(pick) == 1:

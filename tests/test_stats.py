@@ -180,3 +180,19 @@ def test_leaderboard_tables_and_files_carry_the_seed_aware_columns(tmp_path, mon
     assert "§" in next(line for line in md.splitlines() if "| random |" in line)  # one seed: episodes only
     readme = (tmp_path / "board" / "README.md").read_text()
     assert "seed-aware 95%" in readme and "probability of improvement" in readme
+
+
+def test_a_swept_row_is_compared_with_the_none_of_the_agent_it_is(monkeypatch):
+    """A robustness level (dagger trained on ground truth, playing noisy graphs) gets P(> none)
+    against the same agent's ordinary `none` row: what it was trained on does not make it another agent."""
+    monkeypatch.setattr(stats, "REPS", 300)
+    swept = records([0.9, 0.8], config="s", agent="dagger", builder="noisy", split="test").assign(
+        agent_options='{"train_builder": "ground-truth"}', builder_options='{"level": 1.0}')
+    none = records([0.3, 0.2], config="n", agent="dagger", encoder="none", split="test").assign(
+        agent_options="", builder_options="")
+    other = records([0.95, 0.9], config="o", agent="dagger", encoder="none", split="test").assign(
+        agent_options='{"bc_weight": 0.0}', builder_options="")  # another configuration of the agent: never the reference
+    table = leaderboard_tables(pd.concat([swept, none, other], ignore_index=True))[("1", "state", "pole")]
+    row = table[table["config_hash"] == "s"].iloc[0]
+    assert row["agent"] == 'dagger (train_builder="ground-truth")' and row["none_config_hash"] == "n"
+    assert row["P_gt_none"] == 1.0
