@@ -153,3 +153,31 @@ def test_extractor_reuses_a_parameter_free_encoding_only_for_the_same_tensors(ma
         calls.clear()
         ext(batch)
         assert len(calls) == 1
+
+
+def test_extractors_of_one_parameter_free_encoder_share_its_encodings(make_env, monkeypatch):
+    """The actor's and the critics' extractors encode a batch once between them; an encoder with
+    other buffers (another function) or another name never takes their result."""
+    from sgbench.encoders.extractor import SceneGraphExtractor
+    from sgbench.wrappers import SceneGraphObservation
+
+    env = SceneGraphObservation(make_env("pole"))
+    obs, _ = env.reset(seed=0)
+    batch = {k: torch.as_tensor(v)[None] for k, v in obs.items()}
+    actor, critic, target = (SceneGraphExtractor(env.observation_space, encoder=n) for n in ("scene", "scene", "target"))
+    calls = []
+    for ext in (actor, critic, target):
+        real = ext.graph_encoder.forward
+        monkeypatch.setattr(ext.graph_encoder, "forward", lambda *a, real=real: calls.append(1) or real(*a))
+    first = actor(batch)
+    calls.clear()
+    torch.testing.assert_close(critic(batch), first, rtol=0, atol=0)
+    assert calls == []  # the critic's extractor recalled the actor's encoding
+    target(batch)
+    assert calls == [1]  # another encoder: its own
+    # the same class and name but another buffer is another function
+    from sgbench.encoders.extractor import _encoder_identity
+
+    other = SceneGraphExtractor(env.observation_space, encoder="scene").graph_encoder
+    other.register_buffer("shift", torch.ones(1))
+    assert _encoder_identity(other, "scene", None) != _encoder_identity(actor.graph_encoder, "scene", None)

@@ -11,6 +11,23 @@ from sgbench.encoders import make_encoder
 STATE_KEYS = ("velocity", "pose", "command")
 
 
+_SHARED_MEMO: dict[tuple, list] = {}
+"""The recent outputs of each parameter-free encoder, shared by its extractors (see ``__init__``)."""
+
+
+def _encoder_identity(graph_encoder: torch.nn.Module, name: str, options: dict | None) -> tuple:
+    """What makes two parameter-free encoders the same function: class, name, options, buffers."""
+    import hashlib
+    import json
+
+    digest = hashlib.sha256()
+    for key, tensor in sorted(graph_encoder.state_dict().items()):
+        digest.update(key.encode())
+        digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return (type(graph_encoder).__module__, type(graph_encoder).__qualname__, str(name),
+            json.dumps(options or {}, sort_keys=True, default=str), digest.hexdigest())
+
+
 class SceneGraphExtractor(BaseFeaturesExtractor):
     """Features = [velocity (2), pose (x, y, cos yaw, sin yaw: 4), command embedding (D), graph encoder output].
 
@@ -43,23 +60,28 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
         self.encoder_name = encoder
         self.graph_encoder = graph_encoder
         # A parameter-free encoder (none, target, scene) gives the same output for the same input
-        # tensors; SB3's SAC update feeds one batch to this extractor several times (actor on obs
-        # and next obs, critic twice, the Q-filter), so the last two results are kept, keyed by
-        # the identity of the input tensors (held here, so their memory cannot be reused).
+        # tensors; SB3's SAC update feeds one batch to the actor's, the critic's and the target
+        # critic's extractors (obs three times, next obs twice, the Q-filter once more), so the
+        # last two results are kept, keyed by the identity of the input tensors (held, so their
+        # memory cannot be reused) and shared by every extractor of the same encoder: the same
+        # class, name, options and buffers compute the same function.
         self._static = not any(True for _ in graph_encoder.parameters())
-        self._memo: list[tuple[tuple, tuple, torch.Tensor]] = []
+        self._memo: list[tuple[tuple, tuple, torch.Tensor]] = (
+            _SHARED_MEMO.setdefault(_encoder_identity(graph_encoder, encoder, encoder_options), [])
+            if self._static else [])
 
-    def _encode(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+    def _encode(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, bool]:
+        """The graph encoder's output, and whether it was computed now (not recalled)."""
         inputs = (observations["graph"], observations["graph_mask"], observations["command"], observations["pose"])
         if not self._static or torch.is_grad_enabled() and any(t.requires_grad for t in inputs):
-            return self.graph_encoder(*inputs)
+            return self.graph_encoder(*inputs), True
         versions = tuple(t._version for t in inputs)  # in-place changes bump a tensor's version
         for key, seen, value in self._memo:
             if seen == versions and all(a is b for a, b in zip(key, inputs)):
-                return value
+                return value, False
         value = self.graph_encoder(*inputs)
-        self._memo = [(inputs, versions, value)] + self._memo[:1]
-        return value
+        self._memo[:] = [(inputs, versions, value)] + self._memo[:1]  # in place: the list is shared
+        return value, True
 
     def _checked(self, value: torch.Tensor, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         """The encoder's output on real graphs, checked as on the dummy batch (cheaply: one
@@ -80,7 +102,9 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
         return value
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        graph = self._checked(self._encode(observations), observations)
+        graph, fresh = self._encode(observations)
+        if fresh:  # a recalled output was checked when it was computed
+            graph = self._checked(graph, observations)
         pose = observations["pose"]
         pose = torch.cat([pose[:, :2], torch.cos(pose[:, 2:3]), torch.sin(pose[:, 2:3])], dim=1)
         return torch.cat([observations["velocity"], pose, observations["command"], graph], dim=1)
