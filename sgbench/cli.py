@@ -183,9 +183,11 @@ def _cmd_bench(args) -> int:
 
         config = EvalConfig(task=args.task, agent=args.agent or "oracle", builder=args.builder,
                             encoder=args.encoder or "none",
-                            text_encoder=args.text_encoder, track=args.track, checkpoint=args.checkpoint)
+                            text_encoder=args.text_encoder, track=args.track, checkpoint=args.checkpoint,
+                            protocol=args.protocol, split="test" if args.protocol == 2 else None)
         r = bench_eval(config, episodes=args.episodes)
-        print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track), {r['episodes']} episodes, "
+        print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track, protocol v{r['protocol']}"
+              f"{', ' + r['split'] + ' set' if r['split'] else ''}), {r['episodes']} episodes, "
               f"{r['steps']} steps in {r['wall_s']:.1f} s: {r['episodes_per_s']:.2f} episodes/s, "
               f"{r['steps_per_s']:.0f} steps/s")
         return _report_shares(r, args.json)
@@ -637,7 +639,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="pole")
     p.add_argument("--camera-size", type=int, default=64)
     p.add_argument("--protocol", type=int, choices=[1, 2], default=1,
-                   help="(env, train) protocol: 1, the paper's fixed scenes; 2, a new train layout every episode")
+                   help="(env, train, eval) protocol: 1, the paper's fixed scenes; 2, layouts that vary (env and "
+                        "train: a new train layout every episode; eval: the test set)")
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--json", default=None, help="also write the results as JSON")

@@ -50,6 +50,15 @@ def test_bench_env_times_v2_resets_against_cached_layout_resets(tmp_path, capsys
     assert "cached-layout reset ms" in capsys.readouterr().out
 
 
+def test_bench_eval_plays_the_v2_test_set_and_splits_its_time(tmp_path, capsys):
+    path = tmp_path / "eval.json"
+    assert main(["bench", "eval", "--task", "pole", "--protocol", "2", "--episodes", "3", "--json", str(path)]) == 0
+    r = json.loads(path.read_text())
+    assert (r["protocol"], r["split"], r["episodes"]) == ("2", "test", 3) and r["steps"] > 0
+    assert sum(r["share"].values()) == pytest.approx(1.0, abs=0.02)
+    assert "protocol v2, test set" in capsys.readouterr().out
+
+
 def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     path = tmp_path / "train.json"
     assert main(["bench", "train", "--steps", "300", "--text-encoder", "hashing", "--quiet", "--json", str(path),

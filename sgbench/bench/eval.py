@@ -44,6 +44,7 @@ def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
     parts = {k: totals.get(k, 0.0) for k in ("simulation", "rendering", "graph", "policy", "planning", "reset")}
     parts["reset"] = max(0.0, parts["reset"] - parts["graph"])  # the graph is built inside the wrapper's reset
     parts["other"] = max(0.0, wall - sum(parts.values()))
-    return dict(task=config.task, agent=config.agent, track=config.track, episodes=episodes, steps=steps,
+    return dict(task=config.task, protocol=config.protocol_version, split=config.eval_split, agent=config.agent,
+                track=config.track, episodes=episodes, steps=steps,
                 wall_s=wall, episodes_per_s=episodes / wall, steps_per_s=steps / wall,
                 share={k: v / wall for k, v in parts.items()})
