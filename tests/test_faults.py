@@ -153,7 +153,8 @@ class NeedsGpu:
 def test_truncated_checkpoint_with_workers_is_refused_before_a_run_row(capsys, tmp_path):
     ckpt = tmp_path / "ckpt" / "model.zip"
     ckpt.parent.mkdir()
-    ckpt.write_bytes((SHIPPED / "model.zip").read_bytes()[:400_000])
+    whole = (SHIPPED / "model.zip").read_bytes()
+    ckpt.write_bytes(whole[: len(whole) // 2])  # cut short: half a file
     shutil.copy(SHIPPED / "model.json", ckpt.parent / "model.json")
     out = tmp_path / "out"
     refused(capsys, evaluate(out, "--encoder", "scene", "--checkpoint", str(ckpt), "--workers", "2",
