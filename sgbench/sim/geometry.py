@@ -16,6 +16,14 @@ from typing import Iterable, Literal
 import numpy as np
 
 
+def _box_signed_distance(p: np.ndarray, cos, sin, half) -> np.ndarray:
+    """Signed distance (metres) of offsets ``p[..., 2]`` from a box's centre to the box of yaw
+    (``cos``, ``sin``) and half extents ``half``; these broadcast against ``p``'s leading axes."""
+    local = np.stack([cos * p[..., 0] + sin * p[..., 1], -sin * p[..., 0] + cos * p[..., 1]], axis=-1)
+    q = np.abs(local) - half
+    return np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(np.max(q, axis=-1), 0.0)
+
+
 @dataclass(frozen=True)
 class Footprint:
     """The floor area of one obstacle.
@@ -40,12 +48,7 @@ class Footprint:
         p = np.asarray(xy, dtype=np.float64) - np.asarray(self.center)
         if self.kind == "circle":
             return np.linalg.norm(p, axis=-1) - self.radius
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        local = np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
-        q = np.abs(local) - np.asarray(self.half_extent)
-        outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-        inside = np.minimum(np.max(q, axis=-1), 0.0)
-        return outside + inside
+        return _box_signed_distance(p, np.cos(self.yaw), np.sin(self.yaw), np.asarray(self.half_extent))
 
     def contains(self, xy: np.ndarray) -> np.ndarray:
         return self.signed_distance(xy) < 0.0
@@ -79,15 +82,12 @@ class FloorPlan:
 
     def _signed_distances_by_kind(self, xy: np.ndarray) -> list[np.ndarray]:
         """``(..., B)`` to the boxes and ``(..., C)`` to the circles, each only if there are any:
-        every footprint in one broadcast, with the arithmetic of :meth:`Footprint.signed_distance`."""
+        every footprint in one broadcast, with :meth:`Footprint.signed_distance`'s arithmetic."""
         boxes, circles = self._stacked
         out = []
         if boxes is not None:
             centers, cos, sin, half = boxes
-            p = xy[..., None, :] - centers
-            local = np.stack([cos * p[..., 0] + sin * p[..., 1], -sin * p[..., 0] + cos * p[..., 1]], axis=-1)
-            q = np.abs(local) - half
-            out.append(np.linalg.norm(np.maximum(q, 0.0), axis=-1) + np.minimum(np.max(q, axis=-1), 0.0))
+            out.append(_box_signed_distance(xy[..., None, :] - centers, cos, sin, half))
         if circles is not None:
             centers, radii = circles
             out.append(np.linalg.norm(xy[..., None, :] - centers, axis=-1) - radii)
