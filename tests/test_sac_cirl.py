@@ -1018,3 +1018,32 @@ def test_both_agents_train_on_protocol_2_layouts(tmp_path, agent, task, extra):
     # a v2 checkpoint is not one of the paper's scenes
     assert main(["evaluate", "--task", task, "--agent", agent, "--encoder", "scene", "--text-encoder", "hashing",
                  "--checkpoint", str(path), "--episodes", "2", "--out", str(tmp_path / "v1"), "--quiet"]) == 2
+
+
+@pytest.mark.parametrize("encoder", ["target", "attention"])
+def test_an_agent_acts_exactly_as_sb3_predict_does(encoder, tmp_path):
+    """The agents' lean deterministic path gives SB3's ``predict`` actions bit for bit (the published
+    records were played with ``predict``): a shipped v2 checkpoint (parameter-free ``target``, MiniLM
+    commands) and a tiny trained ``attention`` one, on observations drawn from their spaces."""
+    from types import SimpleNamespace
+
+    from sgbench.action_maps import to_task
+    from sgbench.agents.dagger import DaggerAgent
+    from sgbench.train import TrainSettings, run_training
+
+    if encoder == "target":
+        path = str(Path(__file__).resolve().parents[1] / "baselines/checkpoints/dagger/two-wall-ground-truth-target-state-v2-seed1/model.zip")
+    else:
+        settings = TrainSettings(agent="dagger", task="pole", text_encoder="hashing", budget=120, out=str(tmp_path),
+                                 encoder="attention", hyper=dict(TINY))
+        path = run_training(settings, progress=False, log=lambda m: None)
+    from sgbench.train import CirlSAC
+
+    space = CirlSAC.load(path, device="cpu").observation_space
+    agent = DaggerAgent(SimpleNamespace(observation_space=space), checkpoint=path, encoder=encoder)
+    space.seed(0)
+    for _ in range(20):
+        obs = space.sample()
+        obs["graph_mask"][:] = obs["graph_mask"] > 0.5
+        u, _ = agent.model.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(agent.act(obs, {}), to_task(agent.action_map, u.reshape(2)))

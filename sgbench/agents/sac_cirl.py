@@ -89,6 +89,8 @@ class SacAgent:
             if key not in got.spaces or got[key].shape != space.shape:
                 raise ValueError(f"checkpoint {checkpoint}: observation {key!r} has shape "
                                  f"{got[key].shape if key in got.spaces else None} here, {space.shape} in training")
+        self.model.policy.set_training_mode(False)
+        self._shapes = {key: (1,) + tuple(space.shape) for key, space in want.spaces.items()}
 
     @classmethod
     def standard_budget(cls, task: str) -> int:
@@ -161,8 +163,15 @@ class SacAgent:
         pass
 
     def act(self, obs, info) -> np.ndarray:
-        keys = self.model.observation_space.spaces
-        action, _ = self.model.predict({k: obs[k] for k in keys}, deterministic=True)
+        """The deterministic action: what SB3's ``model.predict(obs, deterministic=True)`` gives, bit
+        for bit, without its per-call checks and mode switch (a third of its time on one observation)."""
+        import torch
+
+        policy = self.model.policy
+        with torch.no_grad():
+            tensors = {k: torch.as_tensor(np.asarray(obs[k])).reshape(shape).float() for k, shape in self._shapes.items()}
+            action = policy.actor(tensors, deterministic=True).numpy().reshape(2)
+        action = policy.unscale_action(action)  # SAC squashes: from [-1, 1] to the action space
         return to_task(self.action_map, np.asarray(action, dtype=np.float32).reshape(2))
 
 

@@ -21,7 +21,10 @@ from sgbench.protocol import load_episode_set
 
 
 def bench_eval(config: EvalConfig, episodes: int = 20) -> dict:
+    import torch
+
     check_config(config)
+    torch.set_num_threads(1)  # as in evaluate's workers (one core each): more threads contend on a loaded host
     episode_set = load_episode_set(config.task, protocol=config.protocol_version, split=config.eval_split)
     runner = EpisodeRunner(replace(config, workers=1), config.seeds[0], config.checkpoint)
     totals: dict[str, float] = defaultdict(float)
