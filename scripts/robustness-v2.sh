@@ -15,6 +15,7 @@
 # the committed ground-truth `none` rows of leaderboard/v2/records/, the reference line.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/lib/records.sh
 SGBENCH=${SGBENCH:-.venv/bin/sgbench}
 TASKS=${TASKS:-"two-wall random-chairs"}
 SEEDS=${SEEDS:-"1 2"}
@@ -52,20 +53,14 @@ if [ "${PUBLISH_ONLY:-0}" != 1 ]; then
   ' _
 fi
 
-levels=$(echo "$LEVELS" | tr ',' '\n' | grep -c .)
 mkdir -p "$DEST/records"
+levels=$(echo "$LEVELS" | tr ',' '\n' | grep -c .)
 for db in "$OUT"/*/*/records.sqlite; do
-  [ -f "$db" ] || continue
-  runs=$(sqlite3 "$db" "SELECT COUNT(*) FROM runs")
-  n=$(sqlite3 "$db" "SELECT COUNT(*) FROM episodes")
-  want=$(sqlite3 "$db" "SELECT COALESCE(SUM(set_size), 0) FROM runs")
-  if [ "$runs" -ge "$levels" ] && [ "$n" -ge "$want" ]; then  # every level, every test episode
-    name=${db#"$OUT/"}; name=${name%/records.sqlite}
-    if [ -f "$DEST/records/$name/records.sqlite" ] && [ "$(sqlite3 "$DEST/records/$name/records.sqlite" \
-        "SELECT COUNT(*) FROM episodes")" = "$n" ]; then continue; fi   # published already: keep its bytes
-    mkdir -p "$DEST/records/$name"
-    sqlite3 "$db" ".backup '$DEST/records/$name/records.sqlite'"
-    sqlite3 "$DEST/records/$name/records.sqlite" "PRAGMA journal_mode=DELETE; VACUUM;" > /dev/null
+  [ -f "$db" ] && complete "$db" || continue
+  name=${db#"$OUT/"}; name=${name%/records.sqlite}
+  if [ "$(sqlite3 "$db" "SELECT COUNT(*) FROM runs")" -ge "$levels" ] \
+      && ! published "$db" "$DEST/records/$name/records.sqlite"; then  # every level, every test episode; new
+    publish_records "$db" "$DEST/records/$name/records.sqlite"
   fi
 done
 refs=()

@@ -585,7 +585,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-committed", action="store_true",
                    help="leave out the committed records of the board's rows (leaderboard/v2/records/)")
     p.add_argument("--out", default="out/leaderboard",
-                   help="folder for the tables and plots (the committed board: scripts/publish-v2.sh)")
+                   help="folder for the tables and plots (the committed board: scripts/publish.sh)")
     p.set_defaults(func=_cmd_leaderboard)
 
     p = sub.add_parser("robustness", help="(protocol 2, test) success rate against graph quality: sweep the noisy "

@@ -41,3 +41,10 @@ def test_committed_rows_name_the_shipped_checkpoints_by_their_hash():
                     assert checkpoint_sha256(root / path) == sha, f"{db}: {path} is not the file it was played with"
                     checked += 1
     assert checked >= 20
+
+
+def test_shipped_checkpoints_stay_under_the_40_mb_cap():
+    root = Path(__file__).resolve().parents[1] / "baselines" / "checkpoints"
+    files = [p for p in root.rglob("*") if p.is_file()]
+    assert len([p for p in files if p.name == "model.zip"]) >= 40
+    assert sum(p.stat().st_size for p in files) < 40e6, "baselines/checkpoints/ is over the issue's 40 MB cap"

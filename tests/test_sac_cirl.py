@@ -737,7 +737,7 @@ def test_exported_checkpoint_is_smaller_and_acts_the_same(trained, tmp_path):
     with zipfile.ZipFile(out) as z:  # deflated (SB3 stores its members uncompressed)
         assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_DEFLATED} and z.testzip() is None
     assert read_sidecar(out)["steps_done"] == read_sidecar(path)["steps_done"]
-    assert (tmp_path / "shipped" / "curriculum.png").exists()
+    assert (tmp_path / "shipped" / "episodes.csv").exists() and not list((tmp_path / "shipped").glob("*.png"))
     a, b = CirlSAC.load(path, device="cpu"), CirlSAC.load(out, device="cpu")
     obs = {k: np.stack([s.sample() for _ in range(5)]) for k, s in a.observation_space.spaces.items()}
     np.testing.assert_array_equal(a.predict(obs, deterministic=True)[0], b.predict(obs, deterministic=True)[0])

@@ -132,7 +132,8 @@ def deflate_zip(path: str | Path) -> None:
 def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
     """Write ``checkpoint`` (a final ``model.zip``) to ``out_dir/model.zip`` with the actor's
     weights only (no critics, no optimizer state: a tenth of the size), deflated (half again),
-    its sidecar and its training plots.
+    its sidecar and its training log (``episodes.csv``: the board's training curves are drawn from
+    it; the run's PNGs are not copied, 50 KB a run against the shipped checkpoints' 40 MB cap).
 
     The result acts exactly like the original (acting reads the actor alone); it cannot
     resume training (its critics load as new). This is how ``baselines/checkpoints/`` is
@@ -158,9 +159,8 @@ def export_checkpoint(checkpoint: str | Path, out_dir: str | Path) -> Path:
                              "_last_episode_starts", "ep_info_buffer", "ep_success_buffer"])
     deflate_zip(dst)
     sidecar_path(dst).write_text(json.dumps(dict(meta, exported_from=str(src)), indent=2, sort_keys=True))
-    for name in ("episodes.csv", "curriculum.png", "success.png"):
-        if (src.parent / name).exists():
-            shutil.copy2(src.parent / name, out / name)
+    if (src.parent / "episodes.csv").exists():
+        shutil.copy2(src.parent / "episodes.csv", out / "episodes.csv")
     return dst
 
 
