@@ -378,7 +378,8 @@ def _eval_config(args):
         agent_options=parse_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
         backend=args.backend, video=args.video, retrain=args.retrain, hyper=parse_options(args.hyper),
-        protocol=args.protocol, split=args.split)
+        protocol=args.protocol, split=args.split, train_builder=args.train_builder,
+        train_builder_options=parse_options(args.train_builder_opt))
 
 
 def _cmd_evaluate(args) -> int:
@@ -419,11 +420,10 @@ def _cmd_leaderboard(args) -> int:
 
 
 def _cmd_robustness(args) -> int:
-    from sgbench.registry import parse_options
     from sgbench.robustness import parse_levels, robustness, sweep_base
 
     levels = parse_levels(args.levels)
-    base = sweep_base(_eval_config(args), args.train_builder, parse_options(args.train_builder_opt))
+    base = sweep_base(_eval_config(args))
     table = robustness(base, levels, noise=args.noise, progress=not args.quiet)
     print(f"\n{base.task} (protocol v2, test) / agent {base.agent} / encoder {base.encoder} / builder {base.builder} "
           f"(noise {args.noise}), trained on {base.train_builder or '-'}: records in "
@@ -506,9 +506,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_validity)
 
-    def agent_run_args(p, out: str, checkpoint_help: str):
+    def agent_run_args(p, out: str, checkpoint_help: str, train_builder_default: str):
         """What ``evaluate`` and ``robustness`` share: the agent, its graph encoder's and its training's
         options, the seeds and the checkpoint, the workers and the folder."""
+        p.add_argument("--train-builder", default=None,
+                       help=f"(trainable agents) the graphs it is trained on, where they differ from those it is "
+                            f"tested on (default: {train_builder_default}); records name it in the agent's options")
+        p.add_argument("--train-builder-opt", action="append", default=[], metavar="KEY=VALUE")
         p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
         p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
         p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
@@ -533,7 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--builder", default="ground-truth")
     p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--encoder", default="none")
-    agent_run_args(p, "runs/eval", "test this trained agent instead of training one")
+    agent_run_args(p, "runs/eval", "test this trained agent instead of training one", "the --builder's")
     p.add_argument("--protocol", type=int, default=1,
                    help="1: the paper's fixed scenes; 2: layouts that vary, trained on train layouts (tasks/v2/)")
     p.add_argument("--split", default=None,
@@ -600,10 +604,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="noise levels (0: ground truth, 1: the noisy builder's defaults, 2: twice the noise)")
     p.add_argument("--noise", default="per-layout", choices=["per-layout", "per-episode"],
                    help="per-layout (default): one detector graph per scene; per-episode: a redraw every episode")
-    p.add_argument("--train-builder", default=None,
-                   help="(trainable agents) the graphs it is trained on (default: the checkpoint's, else ground-truth)")
-    p.add_argument("--train-builder-opt", action="append", default=[], metavar="KEY=VALUE")
-    agent_run_args(p, "runs/robustness", "sweep this trained agent instead of training one")
+    agent_run_args(p, "runs/robustness", "sweep this trained agent instead of training one",
+                   "the checkpoint's, else ground-truth")
     p.set_defaults(func=_cmd_robustness, protocol=2, split="test", backend="local", video=0)
 
     p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")

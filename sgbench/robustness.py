@@ -84,11 +84,12 @@ def _checkpoint_graphs(checkpoint: str) -> tuple[str, dict] | None:
     return str(meta["builder"]), dict(meta.get("builder_options") or {})
 
 
-def sweep_base(config, train_builder: str | None = None, train_builder_options: dict | None = None):
-    """``config`` on the v2 test set, with its training graphs resolved: ``train_builder`` if
-    given; else, for a trainable agent, the checkpoint's own (``--checkpoint``) or ground truth."""
+def sweep_base(config):
+    """``config`` on the v2 test set, with its training graphs resolved: its ``train_builder`` if
+    set; else, for a trainable agent, the checkpoint's own (``--checkpoint``) or ground truth."""
     from sgbench.evaluate import _agent_class
 
+    train_builder, train_builder_options = config.train_builder, dict(config.train_builder_options)
     config = replace(config, protocol=2, split="test")
     swept = sorted({"level", "noise"} & set(config.builder_options))
     if swept:

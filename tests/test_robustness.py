@@ -357,3 +357,23 @@ def test_leaderboard_writes_the_robustness_board(tmp_path):
     # a board without swept levels writes none of it
     plain = write_leaderboard(frame[frame["encoder"] == "none"], tmp_path / "plain")
     assert not {"robustness.md", "robustness.png"} & {p.name for p in plain}
+
+
+def test_evaluate_plays_a_checkpoint_on_other_graphs_than_it_was_trained_on(tmp_path, capsys):
+    """`sgbench evaluate --builder noisy --train-builder ground-truth`: the shipped ground-truth-trained
+    checkpoint, played on noisy graphs, in a row that says what it was trained on; a
+    --train-builder-opt alone is refused in one line, before anything is written."""
+    from sgbench.cli import main
+
+    out = tmp_path / "eval"
+    args = ["evaluate", "--task", "two-wall", "--protocol", "2", "--agent", "dagger", "--encoder", "target",
+            "--builder", "noisy", "--seeds", "1", "--episodes", "2", "--out", str(out), "--quiet"]
+    assert main(args + ["--train-builder-opt", "level=1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--train-builder-opt needs --train-builder" in err[0] and not out.exists()
+    assert main(args + ["--train-builder", "ground-truth"]) == 0
+    frame = _records(out / "records.sqlite")
+    assert len(frame) == 2 and set(frame["builder"]) == {"noisy"}
+    assert json.loads(frame["agent_options"].iloc[0])["train_builder"] == "ground-truth"
+    assert frame["checkpoint"].iloc[0].endswith("dagger/two-wall-ground-truth-target-state-v2-seed1/model.zip")
+    assert (frame["graph_node_recall"] < 1).any()  # noisy graphs: the episodes' quality says so
