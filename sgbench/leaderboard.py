@@ -23,8 +23,10 @@ from sgbench.records import TRAIN_KEYS
 from sgbench.stats import STATS_EXPLANATION, has_splits, seed_aware_columns, split_labels, split_rank
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
-COMMITTED_RECORDS = (Path(__file__).resolve().parents[1] / "leaderboard" / "v2" / "records",)
-"""Per-episode records of the committed board's rows: ``sgbench leaderboard`` adds them by default."""
+COMMITTED_RECORDS = tuple(Path(__file__).resolve().parents[1] / "leaderboard" / board / "records"
+                          for board in ("v1", "v2"))
+"""Per-episode records of the committed boards' rows (v1: the paper's scenes, v2: layouts that vary):
+``sgbench leaderboard`` adds them by default."""
 
 
 def load_records(paths: list[str | Path]) -> pd.DataFrame:
@@ -242,6 +244,28 @@ def write_training_figures(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
     return written
 
 
+PAPER_EXPLANATION = (
+    "Each row of the paper's tables (one trained model, success rate at one start distance) beside the v1 "
+    "ground-truth row of the same task and encoder of each agent, at the same distance: SR over that "
+    "distance's episodes of every seed, with its seed-aware 95% interval (`sgbench/paper.py` says which "
+    "scene is which task, and how the paper's models differ from ours).")
+
+
+def write_paper_comparison(frame: pd.DataFrame, out: Path) -> list[Path]:
+    """``paper-tables.md`` and ``.csv`` where the records hold protocol-v1 ground-truth rows of the
+    paper's tasks and encoders (:mod:`sgbench.paper`); ``[]`` otherwise."""
+    from sgbench.paper import AGENTS, paper_comparison, paper_markdown
+
+    table = paper_comparison(frame)
+    if table.empty or not any(table[f"{agent}_seeds"].any() for agent in AGENTS):
+        return []
+    md, csv = out / "paper-tables.md", out / "paper-tables.csv"
+    text = paper_markdown(table)
+    _atomic(md, lambda tmp: Path(tmp).write_text(text + "\n"))
+    _atomic(csv, lambda tmp: table.to_csv(tmp, index=False))
+    return [md, csv]
+
+
 def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
     """Write per-table Markdown, CSV and PNG, the records summary and ``README.md``."""
     out = Path(out_dir)
@@ -287,6 +311,11 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
                         "(every point: [robustness.csv](robustness.csv)); `sgbench robustness` makes these "
                         "records.\n\n" + robust_md.split("## Where each encoder stops beating `none`\n\n", 1)[-1]
                         .split("\n## Every point", 1)[0])
+    paper = write_paper_comparison(frame, out)
+    if paper:
+        written += paper
+        sections.append("## Beside the paper's Tables II and III\n\n" + PAPER_EXPLANATION + "\n\n"
+                        + paper[0].read_text())
     figures = write_training_figures(frame, out / "training")
     written += figures
     if figures:

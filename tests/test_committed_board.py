@@ -9,7 +9,7 @@ from sgbench.leaderboard import COMMITTED_RECORDS
 
 
 def test_a_new_run_prints_beside_every_committed_row(tmp_path, capsys):
-    assert COMMITTED_RECORDS[0].exists(), "the committed records of the board's rows ship with the repository"
+    assert COMMITTED_RECORDS[-1].exists(), "the committed records of the v2 board's rows ship with the repository"
     mine = tmp_path / "mine"
     assert main(["evaluate", "--task", "two-wall", "--protocol", "2", "--agent", "random", "--episodes", "12",
                  "--text-encoder", "hashing", "--out", str(mine), "--quiet"]) == 0
@@ -33,7 +33,8 @@ def test_committed_rows_name_the_shipped_checkpoints_by_their_hash():
 
     root = Path(__file__).resolve().parents[1]
     checked = 0
-    for db in sorted((root / "leaderboard" / "v2" / "records").glob("*/*/records.sqlite")):
+    boards = [root / "leaderboard" / board / "records" for board in ("v1", "v2")]
+    for db in sorted(db for board in boards for db in board.glob("*/*/records.sqlite")):
         with sqlite3.connect(db) as con:
             for path, sha in con.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE checkpoint IS NOT NULL"):
                 if path.startswith("baselines/checkpoints/"):

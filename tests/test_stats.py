@@ -196,3 +196,36 @@ def test_a_swept_row_is_compared_with_the_none_of_the_agent_it_is(monkeypatch):
     row = table[table["config_hash"] == "s"].iloc[0]
     assert row["agent"] == 'dagger (train_builder="ground-truth")' and row["none_config_hash"] == "n"
     assert row["P_gt_none"] == 1.0
+
+
+def test_the_v1_board_sets_the_papers_tables_beside_its_rows(tmp_path, monkeypatch):
+    """`paper-tables.md`: each Table II/III row beside the standard v1 ground-truth row of each agent
+    at the same distance, with a seed-aware interval; a row the board lacks says 'not run'; a
+    non-standard configuration (agent options) or other graphs never stand in for it."""
+    from sgbench.paper import paper_comparison
+
+    monkeypatch.setattr(stats, "REPS", 300)
+    scene = records([0.8, 0.6], config="s", agent="sac-cirl")
+    none = records([0.4, 0.5], config="n", agent="sac-cirl", encoder="none")
+    dagger = records([0.9, 0.9, 0.9], config="d", agent="dagger")
+    tuned = records([0.1, 0.1], config="t", agent="dagger", encoder="none").assign(agent_options='{"bc_weight": 0}')
+    noisy = records([0.0, 0.0], config="y", agent="dagger", encoder="none", builder="noisy")
+    frame = pd.concat([scene, none, dagger, tuned, noisy], ignore_index=True).drop(columns="split")
+    frame["agent_options"] = frame["agent_options"].fillna("{}")
+    table = paper_comparison(frame)
+    pole = table[table["task"] == "pole"].set_index(["encoder", "distance"])
+    assert list(pole.index) == [("scene", 2.0), ("scene", 2.4), ("none", 2.0), ("none", 2.4)]
+    assert pole.loc[("scene", 2.0), "paper"] == 0.75 and pole.loc[("none", 2.4), "paper"] == 0.52
+    assert pole.loc[("scene", 2.0), "sac-cirl"] == pytest.approx(0.7) and pole.loc[("scene", 2.0), "sac-cirl_seeds"] == 2
+    lo, hi = pole.loc[("scene", 2.0), ["sac-cirl_lo", "sac-cirl_hi"]]
+    assert lo < 0.7 < hi and hi - lo > 0.1  # the seeds disagree (0.8 vs 0.6): wider than the episodes alone
+    assert pole.loc[("scene", 2.4), "dagger"] == pytest.approx(0.9) and pole.loc[("scene", 2.4), "dagger_seeds"] == 3
+    assert pole.loc[("none", 2.0), "dagger_seeds"] == 0  # only a tuned and a noisy dagger `none`: not the row
+    assert (table[table["task"] != "pole"][["sac-cirl_seeds", "dagger_seeds"]] == 0).all().all()
+    write_leaderboard(frame, tmp_path / "board")
+    md = (tmp_path / "board" / "paper-tables.md").read_text()
+    assert "| II | simple stage, without the control module | RL with scene graph | `pole` | `scene` | 2 | 75 | 70.0 [" in md
+    assert "| SGN-CIRL (ground truth graphs) | `random-chairs` | `scene` | 3 | 82 | not run | not run |" in md
+    assert "Beside the paper's Tables II and III" in (tmp_path / "board" / "README.md").read_text()
+    write_leaderboard(frame.assign(protocol_version="2", split="test"), tmp_path / "v2")  # v2 records: no such table
+    assert not (tmp_path / "v2" / "paper-tables.md").exists()
