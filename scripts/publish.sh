@@ -21,8 +21,9 @@ SGBENCH=${SGBENCH:-.venv/bin/sgbench}
 PYTHON=${PYTHON:-.venv/bin/python}
 PROTOCOL=${PROTOCOL:-2}
 GRID=${GRID:-runs/v$PROTOCOL-grid}
-REFERENCE=${REFERENCE:-$([ "$PROTOCOL" = 2 ] && echo runs/validity)}   # reference/<agent>/ rows
-SHIP_BUILDERS=${SHIP_BUILDERS-$([ "$PROTOCOL" = 2 ] && echo ground-truth)}
+if [ "$PROTOCOL" = 2 ]; then v2_reference=runs/validity v2_ship=ground-truth; else v2_reference="" v2_ship=""; fi
+REFERENCE=${REFERENCE-$v2_reference}   # its records are the reference/<agent>/ rows (v1: the grid's own oracle, random)
+SHIP_BUILDERS=${SHIP_BUILDERS-$v2_ship}
 SHIP_ENCODERS=${SHIP_ENCODERS:-"none target scene attention"}
 SHIP_SEEDS=${SHIP_SEEDS:-"1 2"}
 DEST=${DEST:-leaderboard/v$PROTOCOL/records}

@@ -83,8 +83,10 @@ def _standard_rows(frame: pd.DataFrame) -> pd.DataFrame:
 def paper_comparison(frame: pd.DataFrame) -> pd.DataFrame:
     """One row per (paper row, distance): the paper's SR and, per agent of :data:`AGENTS`, ours at that
     distance as fractions (``<agent>``, ``<agent>_lo``, ``<agent>_hi``, ``<agent>_seeds``; NaN and 0
-    seeds where the board has no such row)."""
+    seeds where the board has no such row); empty where the records hold no such row at all."""
     records = _standard_rows(frame)
+    if records.empty:
+        return pd.DataFrame()
     rows = []
     for paper in PAPER_ROWS:
         for distance, sr in paper.success:

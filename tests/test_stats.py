@@ -229,3 +229,5 @@ def test_the_v1_board_sets_the_papers_tables_beside_its_rows(tmp_path, monkeypat
     assert "Beside the paper's Tables II and III" in (tmp_path / "board" / "README.md").read_text()
     write_leaderboard(frame.assign(protocol_version="2", split="test"), tmp_path / "v2")  # v2 records: no such table
     assert not (tmp_path / "v2" / "paper-tables.md").exists()
+    write_leaderboard(pd.DataFrame(), tmp_path / "empty")  # no records at all (an empty folder): a board that says so
+    assert "No records yet." in (tmp_path / "empty" / "README.md").read_text()
