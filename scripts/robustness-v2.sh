@@ -6,10 +6,10 @@
 #   bash scripts/robustness-v2.sh                  # sweep (resumable), then publish
 #   PUBLISH_ONLY=1 bash scripts/robustness-v2.sh   # copy the finished sweeps and recompile only
 #
-# Ground-truth-trained checkpoints are the shipped ones (baselines/checkpoints/dagger/, found by
-# `sgbench robustness --seeds S` itself); noisy-trained ones come from the v2 grid's runs
-# (GRID, `CONFIGS="noisy:target ..." bash scripts/baselines-v2.sh`); a missing one is skipped with a
-# line. Each sweep is OUT/<task>/dagger-<train builder>-<encoder>-seed<S>/ (records.sqlite),
+# Ground-truth-trained checkpoints are the shipped ones (baselines/checkpoints/dagger/; one the grid
+# trained but scripts/publish.sh has not shipped yet is shipped first, as publish.sh would);
+# noisy-trained ones come from the v2 grid's runs (GRID, `CONFIGS="noisy:target ..." bash
+# scripts/baselines-v2.sh`); a missing one is skipped with a line. Each sweep is OUT/<task>/dagger-<train builder>-<encoder>-seed<S>/ (records.sqlite),
 # JOBS side by side. A sweep whose test records are complete at every level is copied to
 # leaderboard/robustness/records/; the board (leaderboard/robustness/) is compiled from those and
 # the committed ground-truth `none` rows of leaderboard/v2/records/, the reference line.
@@ -17,6 +17,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/lib/records.sh
 SGBENCH=${SGBENCH:-.venv/bin/sgbench}
+PYTHON=${PYTHON:-.venv/bin/python}
 TASKS=${TASKS:-"two-wall random-chairs"}
 SEEDS=${SEEDS:-"1 2"}
 ENCODERS=${ENCODERS:-"target scene attention"}
@@ -34,10 +35,15 @@ if [ "${PUBLISH_ONLY:-0}" != 1 ]; then
     for task in $TASKS; do
       for train in $TRAIN_BUILDERS; do
         for enc in $ENCODERS; do
+          run=$task-$train-$enc-state-v2-seed$seed
+          ckpt=$GRID/$task/dagger-$train-$enc-seed$seed/checkpoints/dagger-$run/model.zip
           if [ "$train" = ground-truth ]; then
-            ckpt=baselines/checkpoints/dagger/$task-ground-truth-$enc-state-v2-seed$seed/model.zip
-          else
-            ckpt=$GRID/$task/dagger-$train-$enc-seed$seed/checkpoints/dagger-$task-$train-$enc-state-v2-seed$seed/model.zip
+            shipped=baselines/checkpoints/dagger/$run/model.zip
+            if [ ! -f "$shipped" ] && [ -f "$ckpt" ]; then  # trained, not yet published: ship it as publish.sh would
+              "$PYTHON" -c 'import sys; from sgbench.train import export_checkpoint; export_checkpoint(*sys.argv[1:])' \
+                  "$ckpt" "$(dirname "$shipped")" >&2
+            fi
+            ckpt=$shipped
           fi
           if [ ! -f "$ckpt" ]; then echo "skip $task $train $enc seed $seed: no checkpoint $ckpt" >&2; continue; fi
           echo "$task $train $enc $seed $ckpt"
