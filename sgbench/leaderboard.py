@@ -226,15 +226,20 @@ def _episodes_cell(r) -> str:
 
 
 def write_training_figures(frame: pd.DataFrame, out_dir: Path) -> list[Path]:
-    """One training-curve figure per (task, track, builder, encoder) of trained agents whose
-    run folders (beside each record's checkpoint) hold an ``episodes.csv``."""
+    """One training-curve figure per (task, track, agent, training builder, encoder) of trained agents
+    whose run folders (beside each record's checkpoint) hold an ``episodes.csv``. The training builder
+    is the run's ``train_builder`` where it was tested on other graphs (a robustness level), else its
+    builder."""
     from sgbench.viz.training import plot_training_runs
 
     written = []
     if frame.empty or "checkpoint" not in frame:
         return written
     runs = frame.dropna(subset=["checkpoint"]).drop_duplicates("run_id")
-    for (task, track, agent, builder, encoder), g in runs.groupby(["task", "track", "agent", "builder", "encoder"]):
+    trained_on = [_options_dict(o).get("train_builder", b) for o, b in
+                  zip(runs["agent_options"] if "agent_options" in runs else [None] * len(runs), runs["builder"])]
+    runs = runs.assign(trained_on=trained_on)
+    for (task, track, agent, builder, encoder), g in runs.groupby(["task", "track", "agent", "trained_on", "encoder"]):
         folders = {int(r.seed): Path(r.checkpoint).parent for r in g.itertuples()
                    if (Path(r.checkpoint).parent / "episodes.csv").exists()}
         if folders:

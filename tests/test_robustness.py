@@ -377,3 +377,19 @@ def test_evaluate_plays_a_checkpoint_on_other_graphs_than_it_was_trained_on(tmp_
     assert json.loads(frame["agent_options"].iloc[0])["train_builder"] == "ground-truth"
     assert frame["checkpoint"].iloc[0].endswith("dagger/two-wall-ground-truth-target-state-v2-seed1/model.zip")
     assert (frame["graph_node_recall"] < 1).any()  # noisy graphs: the episodes' quality says so
+
+
+def test_a_swept_checkpoints_training_curve_is_named_after_the_graphs_it_was_trained_on(tmp_path):
+    import shutil
+
+    from sgbench.leaderboard import write_training_figures
+
+    run = tmp_path / "ckpt"
+    run.mkdir()
+    shipped = Path(__file__).resolve().parents[1] / "baselines/checkpoints/dagger/two-wall-ground-truth-target-state-v2-seed1"
+    shutil.copy(shipped / "episodes.csv", run / "episodes.csv")
+    frame = pd.DataFrame([dict(run_id=f"r{level}", task="two-wall", track="state", agent="dagger", builder="noisy",
+                               encoder="target", seed=1, checkpoint=str(run / "model.zip"),
+                               agent_options=json.dumps({"train_builder": "ground-truth"})) for level in (0, 1)])
+    written = write_training_figures(frame, tmp_path / "training")
+    assert [p.name for p in written] == ["two-wall-state-dagger-ground-truth-target.png"]
