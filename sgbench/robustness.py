@@ -378,22 +378,27 @@ def plot(curves: pd.DataFrame, path: Path) -> Path:
     axes_spec = [("level", "noise level (0: ground truth, 1: default noise)")] + list(QUALITY_AXES)
     fig, axes = plt.subplots(len(groups), len(axes_spec), figsize=(4.2 * len(axes_spec), 3.6 * len(groups)),
                              squeeze=False)
+    # one colour per agent and encoder, one line style per training graphs, the same in every row
+    palette = plt.get_cmap("tab10").colors
+    colours = {k: palette[i % len(palette)] for i, k in enumerate(
+        sorted({(a, e) for a, e in zip(curves["agent"], curves["encoder"])}))}
+    trained = sorted(set(curves["trained_on"]), key=lambda t: (t != "ground-truth", t))
+    styles = {t: (("-", "o"), ("-.", "s"), (":", "^"))[min(i, 2)] for i, t in enumerate(trained)}
     for row, ((version, track, task, split), g) in enumerate(groups):
-        colours = {}
         for curve, c in g.groupby("curve", sort=True):
             c = c.sort_values("level")
             first = c.iloc[0]
             label = f"{first['agent']} (trained on {first['trained_on']}) / {first['encoder']}"
+            colour, (ls, marker) = colours[(first["agent"], first["encoder"])], styles[first["trained_on"]]
             for col, (x, xlabel) in enumerate(axes_spec):
                 ax = axes[row, col]
                 xs = pd.to_numeric(c[x], errors="coerce")
                 ok = xs.notna().to_numpy()
                 if not ok.any():
                     continue
-                line, = ax.plot(xs[ok], c["SR"][ok], marker="o", ms=3.5, color=colours.get(curve),
-                                label=label if col == 0 else None)
-                colours[curve] = line.get_color()
-                ax.fill_between(xs[ok], c["SR_lo"][ok], c["SR_hi"][ok], color=line.get_color(), alpha=0.15)
+                ax.plot(xs[ok], c["SR"][ok], marker=marker, ms=3.5, color=colour, ls=ls,
+                        label=label if col == 0 else None)
+                ax.fill_between(xs[ok], c["SR_lo"][ok], c["SR_hi"][ok], color=colour, alpha=0.12)
         refs = g.dropna(subset=["none_SR"]).drop_duplicates("none_config")
         for _, r in refs.iterrows():
             for col in range(len(axes_spec)):
