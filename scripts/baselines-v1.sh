@@ -32,7 +32,7 @@ for seed in $SEEDS; do
     for agent in $AGENTS; do
       for enc in $ENCODERS; do
         name="$agent-ground-truth-$enc-seed$seed"
-        if [ "$SKIP_PUBLISHED" = 1 ] && [ -f "$PUBLISHED/$task/$name/records.sqlite" ]; then
+        if [ "$SKIP_PUBLISHED" = 1 ] && [ -f "$PUBLISHED/$task/$name/records.sqlite.gz" ]; then
           echo "skip $task $name: published in $PUBLISHED" >&2; continue
         fi
         echo "$task $agent $enc $seed"

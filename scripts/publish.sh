@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Copy a grid's finished runs (every split of the run recorded) and the reference agents' records
-# into leaderboard/v<PROTOCOL>/records/, ship the chosen runs' checkpoints (actor only, as
-# `sgbench evaluate` finds them) in baselines/checkpoints/<agent>/, then compile leaderboard/v<PROTOCOL>/.
+# into leaderboard/v<PROTOCOL>/records/ (<task>/<run>/records.sqlite.gz, compressed), ship the
+# chosen runs' checkpoints (actor only, as `sgbench evaluate` finds them) in
+# baselines/checkpoints/<agent>/, then compile leaderboard/v<PROTOCOL>/.
 #
 #   bash scripts/publish.sh               # protocol v2: runs/v2-grid (scripts/baselines-v2.sh) and runs/validity
 #   PROTOCOL=1 bash scripts/publish.sh    # protocol v1, the paper's scenes: runs/v1-grid (scripts/baselines-v1.sh)
@@ -47,13 +48,17 @@ for db in "$GRID"/*/*/records.sqlite ${REFERENCE:+"$REFERENCE"/*/records.sqlite}
     run=$(basename "$(dirname "$ckpt")"); run=${run#"$agent-"}   # <task>-<builder>-<encoder>-<track>[-v2]-seed<S>
     ship="baselines/checkpoints/$agent/$run"
   fi
-  if published "$db" "$DEST/$name/records.sqlite"; then
-    [ -z "$ship" ] || [ "$(sqlite3 "$DEST/$name/records.sqlite" "SELECT checkpoint FROM runs LIMIT 1")" != "$ckpt" ] \
-        && continue   # keep its bytes (and, once shipped, its checkpoint's name)
+  dest=$DEST/$name/records.sqlite.gz
+  plain=$(mktemp)
+  if published "$db" "$dest"; then
+    if [ -z "$ship" ] || [ "$(sql "$dest" "SELECT checkpoint FROM runs LIMIT 1")" != "$ckpt" ]; then
+      rm -f "$plain"; continue   # keep its bytes (and, once shipped, its checkpoint's name)
+    fi
+    unpack "$dest" "$plain"      # published before its checkpoint shipped
   else
-    publish_records "$db" "$DEST/$name/records.sqlite"
+    snapshot "$db" "$plain"
   fi
-  if [ -n "$ship" ]; then  # new, or published before its checkpoint shipped: ship it and name it in the records
+  if [ -n "$ship" ]; then  # ship it and name it, with its SHA-256, in the records
     sha=$("$PYTHON" - "$ckpt" "$ship" <<'PY'
 import sys
 from pathlib import Path
@@ -63,7 +68,8 @@ src, ship = sys.argv[1], Path(sys.argv[2])
 print(checkpoint_sha256(ship / "model.zip" if (ship / "model.zip").exists() else export_checkpoint(src, ship)))
 PY
 )
-    sqlite3 "$DEST/$name/records.sqlite" "UPDATE runs SET checkpoint='$ship/model.zip', checkpoint_sha256='$sha'; VACUUM;"
+    sqlite3 "$plain" "UPDATE runs SET checkpoint='$ship/model.zip', checkpoint_sha256='$sha'; VACUUM;"
   fi
+  pack "$plain" "$dest"
 done
 "$SGBENCH" leaderboard "$DEST" --no-committed --out "$BOARD"

@@ -9,7 +9,8 @@
 # Ground-truth-trained checkpoints are the shipped ones (baselines/checkpoints/dagger/; one the grid
 # trained but scripts/publish.sh has not shipped yet is shipped first, as publish.sh would);
 # noisy-trained ones come from the v2 grid's runs (GRID, `CONFIGS="noisy:target ..." bash
-# scripts/baselines-v2.sh`); a missing one is skipped with a line. Each sweep is OUT/<task>/dagger-<train builder>-<encoder>-seed<S>/ (records.sqlite),
+# scripts/baselines-v2.sh`); a missing one is skipped with a line. Each sweep is
+# OUT/<task>/dagger-<train builder>-<encoder>-seed<S>/ (records.sqlite),
 # JOBS side by side. A sweep whose test records are complete at every level is copied to
 # leaderboard/robustness/records/; the board (leaderboard/robustness/) is compiled from those and
 # the committed ground-truth `none` rows of leaderboard/v2/records/, the reference line.
@@ -65,13 +66,13 @@ for db in "$OUT"/*/*/records.sqlite; do
   [ -f "$db" ] && complete "$db" || continue
   name=${db#"$OUT/"}; name=${name%/records.sqlite}
   if [ "$(sqlite3 "$db" "SELECT COUNT(*) FROM runs")" -ge "$levels" ] \
-      && ! published "$db" "$DEST/records/$name/records.sqlite"; then  # every level, every test episode; new
-    publish_records "$db" "$DEST/records/$name/records.sqlite"
+      && ! published "$db" "$DEST/records/$name/records.sqlite.gz"; then  # every level, every test episode; new
+    publish_records "$db" "$DEST/records/$name/records.sqlite.gz"
   fi
 done
 refs=()
 for task in $TASKS; do
-  for r in leaderboard/v2/records/"$task"/dagger-ground-truth-none-seed*/records.sqlite; do [ -f "$r" ] && refs+=("$r"); done
+  for r in leaderboard/v2/records/"$task"/dagger-ground-truth-none-seed*/records.sqlite.gz; do [ -f "$r" ] && refs+=("$r"); done
 done
 "$SGBENCH" leaderboard "$DEST/records" "${refs[@]}" --no-committed --out "$DEST"
 # the issue's leaderboard/robustness.md: the board's, with its plot's path from leaderboard/ (MD)

@@ -12,8 +12,11 @@ mixed in one table. Everything is written atomically (temporary file, then renam
 from __future__ import annotations
 
 import glob
+import gzip
 import os
 import sqlite3
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import pandas as pd
@@ -29,13 +32,45 @@ COMMITTED_RECORDS = tuple(Path(__file__).resolve().parents[1] / "leaderboard" / 
 ``sgbench leaderboard`` adds them by default."""
 
 
+RECORD_FILES = ("records.sqlite", "records.sqlite.gz")
+"""What a records folder holds: a run's database, or its gzip-compressed copy (the committed boards':
+a quarter of the size)."""
+
+
+@contextmanager
+def open_records(path: str | Path):
+    """A read connection to a records database, ``records.sqlite`` or its ``.gz`` copy (unpacked into
+    a temporary file for the connection's life)."""
+    path = Path(path)
+    if path.suffix != ".gz":
+        conn = sqlite3.connect(path)
+        try:
+            yield conn
+        finally:
+            conn.close()
+        return
+    with tempfile.TemporaryDirectory(prefix="sgbench-records-") as tmp:
+        plain = Path(tmp) / "records.sqlite"
+        try:
+            plain.write_bytes(gzip.decompress(path.read_bytes()))
+        except (OSError, EOFError) as exc:
+            raise ProtocolError(f"{path}: not a gzip-compressed records database ({exc}); leave it out") from None
+        conn = sqlite3.connect(plain)
+        try:
+            yield conn
+        finally:
+            conn.close()
+
+
 def load_records(paths: list[str | Path]) -> pd.DataFrame:
-    """All episode records (joined with their runs) of the given databases or folders."""
+    """All episode records (joined with their runs) of the given databases (``records.sqlite`` or
+    ``records.sqlite.gz``) or folders (searched for both, recursively)."""
     files: list[Path] = []
     for p in paths:
         p = Path(p)
         if p.is_dir():
-            files += [Path(f) for f in sorted(glob.glob(str(p / "**" / "records.sqlite"), recursive=True))]
+            files += sorted(Path(f) for name in RECORD_FILES
+                            for f in glob.glob(str(p / "**" / name), recursive=True))
         elif p.exists():
             files.append(p)
         else:
@@ -43,11 +78,8 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
     frames = []
     for f in files:
         try:
-            conn = sqlite3.connect(f)
-            try:
+            with open_records(f) as conn:
                 df = pd.read_sql_query("SELECT * FROM episodes JOIN runs USING (run_id)", conn)
-            finally:
-                conn.close()
         except (sqlite3.Error, pd.errors.DatabaseError) as exc:
             raise ProtocolError(f"{f}: not a sgbench record database ({exc}); give records.sqlite files or folders "
                                 f"that hold them (leave this one out)") from None

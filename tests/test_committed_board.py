@@ -27,15 +27,14 @@ def test_a_new_run_prints_beside_every_committed_row(tmp_path, capsys):
 def test_committed_rows_name_the_shipped_checkpoints_by_their_hash():
     """A committed row that names a file in baselines/checkpoints/ carries that file's SHA-256,
     so a user's `sgbench evaluate` of the shipped checkpoint is the committed run, not a clash."""
-    import sqlite3
-
+    from sgbench.leaderboard import open_records
     from sgbench.records import checkpoint_sha256
 
     root = Path(__file__).resolve().parents[1]
     checked = 0
     boards = [root / "leaderboard" / board / "records" for board in ("v1", "v2")]
-    for db in sorted(db for board in boards for db in board.glob("*/*/records.sqlite")):
-        with sqlite3.connect(db) as con:
+    for db in sorted(db for board in boards for db in board.glob("*/*/records.sqlite.gz")):
+        with open_records(db) as con:
             for path, sha in con.execute("SELECT checkpoint, checkpoint_sha256 FROM runs WHERE checkpoint IS NOT NULL"):
                 if path.startswith("baselines/checkpoints/"):
                     assert (root / path).exists(), f"{db}: names {path}, which is not shipped"
