@@ -48,3 +48,26 @@ def test_shipped_checkpoints_stay_under_the_40_mb_cap():
     files = [p for p in root.rglob("*") if p.is_file()]
     assert len([p for p in files if p.name == "model.zip"]) >= 40
     assert sum(p.stat().st_size for p in files) < 40e6, "baselines/checkpoints/ is over the issue's 40 MB cap"
+
+
+def test_a_compressed_records_file_reads_as_its_database_and_a_spoilt_one_is_refused(tmp_path, capsys):
+    import gzip
+
+    import pandas as pd
+
+    from sgbench.leaderboard import load_records
+
+    packed = next(COMMITTED_RECORDS[-1].glob("two-wall/dagger-ground-truth-target-seed1/records.sqlite.gz"))
+    plain = tmp_path / "plain" / "records.sqlite"
+    plain.parent.mkdir()
+    plain.write_bytes(gzip.decompress(packed.read_bytes()))
+    a, b = load_records([packed]).drop(columns="source"), load_records([tmp_path / "plain"]).drop(columns="source")
+    assert len(a) == 540
+    pd.testing.assert_frame_equal(a, b)
+    spoilt = tmp_path / "spoilt" / "records.sqlite.gz"
+    spoilt.parent.mkdir()
+    spoilt.write_bytes(packed.read_bytes()[:100])
+    assert main(["leaderboard", str(tmp_path / "spoilt"), "--no-committed", "--out", str(tmp_path / "board")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "records.sqlite.gz" in err[0] and "leave it out" in err[0]
+    assert not (tmp_path / "board").exists()
