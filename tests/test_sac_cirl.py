@@ -370,7 +370,7 @@ def test_evaluate_without_a_checkpoint_trains_under_the_given_budget(tmp_path):
     from sgbench.evaluate import EvalConfig, evaluate
 
     config = EvalConfig(task="pole", agent="dagger", encoder="scene", text_encoder="hashing", budget=300,
-                        episodes=2, out=str(tmp_path / "ev"))
+                        episodes=2, out=str(tmp_path / "ev"), hyper=dict(TINY))
     frame = evaluate(config, progress=False, log=lambda m: None)
     assert len(frame) == 2 and set(frame["encoder"]) == {"scene"} and set(frame["budget"]) == {300}
     assert (frame["standard_budget"] > 300).all()  # a non-standard budget is recorded as such
