@@ -403,7 +403,10 @@ class _RayRunners:
         except ImportError:
             raise ValueError("--backend ray needs Ray: pip install 'sgbench[ray]'") from None
         if not ray.is_initialized():
-            ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False)
+            # Ray lowers its workers' priority to nice 15 by default; here they do all the work while
+            # the driver waits, and at nice 15 beside other jobs they ran 20 times slower (measured)
+            ray.init(num_cpus=config.workers, include_dashboard=False, log_to_driver=False,
+                     _system_config={"worker_niceness": 0})
         from sgbench.workers import WorkerError
 
         @ray.remote(num_cpus=1, max_restarts=0)
