@@ -314,8 +314,11 @@ def _synthetic(curves: dict, none_sr: float | None, seeds=(0, 1), n=200, task="t
     return pd.DataFrame(rows)
 
 
-def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing():
+def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing(monkeypatch):
+    from sgbench import stats
     from sgbench.robustness import falls_below_none, robustness_curves
+
+    monkeypatch.setattr(stats, "REPS", 500)
 
     frame = _synthetic({"scene": [(0.0, 0.8, 1.0, 1.0), (1.0, 0.6, 0.6, 0.7), (2.0, 0.3, 0.3, 0.4)],
                         "target": [(0.0, 0.9, 1.0, 1.0), (2.0, 0.7, 0.3, 0.4)],
@@ -339,8 +342,11 @@ def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing():
     assert robustness_curves(_synthetic({"scene": [(1.0, 0.8, 1, 1)]}, 0.5)).empty  # one level: no curve
 
 
-def test_leaderboard_writes_the_robustness_board(tmp_path):
+def test_leaderboard_writes_the_robustness_board(tmp_path, monkeypatch):
+    from sgbench import stats
     from sgbench.leaderboard import write_leaderboard
+
+    monkeypatch.setattr(stats, "REPS", 300)  # the board's shape, not its intervals' last digit
 
     frame = _synthetic({"scene": [(0.0, 0.8, 1.0, 1.0), (1.0, 0.6, 0.6, 0.7), (2.0, 0.3, 0.3, 0.4)],
                         "target": [(0.0, 0.9, 1.0, 1.0), (2.0, 0.7, 0.3, 0.4)]}, none_sr=0.5)
