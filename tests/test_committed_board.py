@@ -8,7 +8,10 @@ from sgbench.cli import main
 from sgbench.leaderboard import COMMITTED_RECORDS
 
 
-def test_a_new_run_prints_beside_every_committed_row(tmp_path, capsys):
+def test_a_new_run_prints_beside_every_committed_row(tmp_path, capsys, monkeypatch):
+    from sgbench import stats
+
+    monkeypatch.setattr(stats, "REPS", 200)  # which rows print, not their intervals' last digit
     assert COMMITTED_RECORDS[-1].exists(), "the committed records of the v2 board's rows ship with the repository"
     mine = tmp_path / "mine"
     assert main(["evaluate", "--task", "two-wall", "--protocol", "2", "--agent", "random", "--episodes", "12",
