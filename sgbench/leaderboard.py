@@ -34,7 +34,7 @@ COMMITTED_RECORDS = tuple(Path(__file__).resolve().parents[1] / "leaderboard" / 
 
 RECORD_FILES = ("records.sqlite", "records.sqlite.gz")
 """What a records folder holds: a run's database, or its gzip-compressed copy (the committed boards':
-a quarter of the size)."""
+about a third of the size)."""
 
 
 @contextmanager

@@ -1,5 +1,5 @@
 # Shell helpers of the publishing scripts (sourced): a finished records database into a committed
-# folder, as a compact gzip-compressed copy (records.sqlite.gz: a quarter of the database's size;
+# folder, as a compact gzip-compressed copy (records.sqlite.gz: about a third of the database's size;
 # `sgbench leaderboard` reads both). Needs sqlite3 and gzip.
 
 # sql DB QUERY: QUERY's result on DB, a records.sqlite or a records.sqlite.gz
