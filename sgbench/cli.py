@@ -587,7 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("records", nargs="*", default=[],
                    help="record databases or folders (default: runs/); the committed rows are added unless --no-committed")
     p.add_argument("--no-committed", action="store_true",
-                   help="leave out the committed records of the boards' rows (leaderboard/v1/records/, leaderboard/v2/records/)")
+                   help="leave out the committed records of the boards' rows (leaderboard/v1/records/, "
+                        "leaderboard/v2/records/)")
     p.add_argument("--out", default="out/leaderboard",
                    help="folder for the tables and plots (the committed board: scripts/publish.sh)")
     p.set_defaults(func=_cmd_leaderboard)
