@@ -404,8 +404,10 @@ def _cmd_evaluate(args) -> int:
 
 
 def _cmd_leaderboard(args) -> int:
+    from sgbench.evaluate import check_out_folder
     from sgbench.leaderboard import COMMITTED_RECORDS, leaderboard_tables, load_records, markdown_table, write_leaderboard
 
+    check_out_folder(args.out)  # before minutes of bootstraps, not after
     paths = list(args.records) or ([Path("runs")] if Path("runs").exists() else [])
     if not args.no_committed:  # the board's own rows, so a new run sits beside them without retraining
         paths += [p for p in COMMITTED_RECORDS if p.exists()]

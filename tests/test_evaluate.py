@@ -118,7 +118,7 @@ def test_videos_and_leaderboard_from_the_cli(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "SR_lo" in text and "oracle" in text
     board = tmp_path / "board"
-    assert main(["leaderboard", str(tmp_path), "--out", str(board)]) == 0
+    assert main(["leaderboard", str(tmp_path), "--no-committed", "--out", str(board)]) == 0
     readme = (board / "README.md").read_text()
     assert "| oracle | - | - |" in readme and (board / "pole-state-v1.png").exists()
 

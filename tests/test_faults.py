@@ -385,7 +385,7 @@ def test_a_read_only_out(capsys, read_only_dir):
 def test_leaderboard_into_a_read_only_folder(capsys, tmp_path, read_only_dir):
     assert main(evaluate(tmp_path / "records", "--episodes", "1")) == 0
     refused(capsys, ["leaderboard", str(tmp_path / "records"), "--out", str(read_only_dir / "board")],
-            str(read_only_dir / "board"), "read-only or no permission", "choose a folder you can write to")
+            str(read_only_dir / "board"), "read-only or no permission", "give a folder you can write to")
 
 
 def test_a_full_disk_keeps_the_records_and_the_rerun_resumes(capsys, small_disk):
