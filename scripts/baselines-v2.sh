@@ -8,7 +8,7 @@
 # Runs are ordered seed-major (seed 0 of every task and configuration first), JOBS side by side
 # (default 2: one per core). Each run trains once (resumable; checkpoints in its --out folder), then
 # plays the val set and the test set into one records database: OUT/<task>/<agent>-<builder>-<encoder>-seed<S>/.
-# A run already published whole in leaderboard/v2/records/ (scripts/publish-v2.sh) is skipped, so the
+# A run already published whole in leaderboard/v2/records/ (scripts/publish.sh) is skipped, so the
 # grid resumes on a fresh clone where runs/ is empty (SKIP_PUBLISHED=0 retrains it).
 # Nothing here chooses a setting: the standard settings are fixed in baselines/$AGENT.toml; any
 # comparison that picks one reads the val rows (see README, "Protocol v2").
@@ -28,7 +28,7 @@ for seed in $SEEDS; do
   for task in $TASKS; do
     for config in $CONFIGS; do
       name="$AGENT-${config%%:*}-${config##*:}-seed$seed"
-      if [ "$SKIP_PUBLISHED" = 1 ] && [ -f "$PUBLISHED/$task/$name/records.sqlite" ]; then
+      if [ "$SKIP_PUBLISHED" = 1 ] && [ -f "$PUBLISHED/$task/$name/records.sqlite.gz" ]; then
         echo "skip $task $name: published in $PUBLISHED" >&2; continue
       fi
       echo "$task ${config%%:*} ${config##*:} $seed"
