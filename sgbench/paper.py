@@ -112,7 +112,8 @@ def paper_markdown(table: pd.DataFrame) -> str:
     def cell(r, agent):
         if not r[f"{agent}_seeds"]:
             return "not run"
-        return f"{100 * r[agent]:.1f} [{100 * r[f'{agent}_lo']:.1f}, {100 * r[f'{agent}_hi']:.1f}] ({r[f'{agent}_seeds']})"
+        sr, lo, hi = (100 * r[f"{agent}{part}"] for part in ("", "_lo", "_hi"))
+        return f"{sr:.1f} [{lo:.1f}, {hi:.1f}] ({r[f'{agent}_seeds']})"
 
     head = ("| table | the paper's stage | the paper's model | task | encoder | start (m) | paper SR | "
             + " | ".join(f"`{a}` SR [seed-aware 95%] (seeds)" for a in AGENTS) + " |")

@@ -169,7 +169,8 @@ class SacAgent:
 
         policy = self.model.policy
         with torch.no_grad():
-            tensors = {k: torch.as_tensor(np.asarray(obs[k])).reshape(shape).float() for k, shape in self._shapes.items()}
+            tensors = {k: torch.as_tensor(np.asarray(obs[k])).reshape(shape).float()
+                       for k, shape in self._shapes.items()}
             action = policy.actor(tensors, deterministic=True).numpy().reshape(2)
         action = policy.unscale_action(action)  # SAC squashes: from [-1, 1] to the action space
         return to_task(self.action_map, np.asarray(action, dtype=np.float32).reshape(2))
