@@ -16,7 +16,7 @@ import gzip
 import os
 import sqlite3
 import tempfile
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import pandas as pd
@@ -42,20 +42,16 @@ def open_records(path: str | Path):
     """A read connection to a records database, ``records.sqlite`` or its ``.gz`` copy (unpacked into
     a temporary file for the connection's life)."""
     path = Path(path)
-    if path.suffix != ".gz":
+    packed = path.suffix == ".gz"
+    with tempfile.TemporaryDirectory(prefix="sgbench-records-") if packed else nullcontext() as tmp:
+        if packed:
+            plain = Path(tmp) / "records.sqlite"
+            try:
+                plain.write_bytes(gzip.decompress(path.read_bytes()))
+            except (OSError, EOFError) as exc:
+                raise ProtocolError(f"{path}: not a gzip-compressed records database ({exc}); leave it out") from None
+            path = plain
         conn = sqlite3.connect(path)
-        try:
-            yield conn
-        finally:
-            conn.close()
-        return
-    with tempfile.TemporaryDirectory(prefix="sgbench-records-") as tmp:
-        plain = Path(tmp) / "records.sqlite"
-        try:
-            plain.write_bytes(gzip.decompress(path.read_bytes()))
-        except (OSError, EOFError) as exc:
-            raise ProtocolError(f"{path}: not a gzip-compressed records database ({exc}); leave it out") from None
-        conn = sqlite3.connect(plain)
         try:
             yield conn
         finally:
@@ -288,19 +284,19 @@ PAPER_EXPLANATION = (
     "scene is which task, and how the paper's models differ from ours).")
 
 
-def write_paper_comparison(frame: pd.DataFrame, out: Path) -> list[Path]:
+def write_paper_comparison(frame: pd.DataFrame, out: Path) -> tuple[list[Path], str]:
     """``paper-tables.md`` and ``.csv`` where the records hold protocol-v1 ground-truth rows of the
-    paper's tasks and encoders (:mod:`sgbench.paper`); ``[]`` otherwise."""
+    paper's tasks and encoders (:mod:`sgbench.paper`), and the Markdown table; ``([], "")`` otherwise."""
     from sgbench.paper import AGENTS, paper_comparison, paper_markdown
 
     table = paper_comparison(frame)
     if table.empty or not any(table[f"{agent}_seeds"].any() for agent in AGENTS):
-        return []
+        return [], ""
     md, csv = out / "paper-tables.md", out / "paper-tables.csv"
     text = paper_markdown(table)
     _atomic(md, lambda tmp: Path(tmp).write_text(text + "\n"))
     _atomic(csv, lambda tmp: table.to_csv(tmp, index=False))
-    return [md, csv]
+    return [md, csv], text
 
 
 def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
@@ -348,11 +344,10 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
                         "(every point: [robustness.csv](robustness.csv)); `sgbench robustness` makes these "
                         "records.\n\n" + robust_md.split("## Where each encoder stops beating `none`\n\n", 1)[-1]
                         .split("\n## Every point", 1)[0])
-    paper = write_paper_comparison(frame, out)
+    paper, paper_md = write_paper_comparison(frame, out)
     if paper:
         written += paper
-        sections.append("## Beside the paper's Tables II and III\n\n" + PAPER_EXPLANATION + "\n\n"
-                        + paper[0].read_text())
+        sections.append("## Beside the paper's Tables II and III\n\n" + PAPER_EXPLANATION + "\n\n" + paper_md + "\n")
     figures = write_training_figures(frame, out / "training")
     written += figures
     if figures:
