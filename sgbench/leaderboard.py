@@ -347,7 +347,7 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
     paper, paper_md = write_paper_comparison(frame, out)
     if paper:
         written += paper
-        sections.append("## Beside the paper's Tables II and III\n\n" + PAPER_EXPLANATION + "\n\n" + paper_md + "\n")
+        sections.append(f"## Beside the paper's Tables II and III\n\n{PAPER_EXPLANATION}\n\n{paper_md}\n")
     figures = write_training_figures(frame, out / "training")
     written += figures
     if figures:
