@@ -1,55 +1,71 @@
 #!/usr/bin/env bash
-# The leaderboard's baseline grid, from nothing to leaderboard/: every number in it comes from here.
+# The baseline grids: every committed row of the boards comes from here (then scripts/publish.sh).
 #
-#   bash scripts/baselines.sh                    # everything (63 dagger runs + oracle + random)
-#   TASKS=pole CONFIGS="ground-truth:scene" SEEDS="0 1 2" bash scripts/baselines.sh
-#   AGENT=sac-cirl CONFIGS="ground-truth:scene ground-truth:none" bash scripts/baselines.sh   # the paper's method
+#   bash scripts/baselines.sh                                           # v2: dagger, ground-truth scene/none/target, 3 tasks, 3 seeds
+#   CONFIGS="ground-truth:attention noisy:scene" bash scripts/baselines.sh
+#   AGENTS=sac-cirl CONFIGS="ground-truth:scene ground-truth:none" bash scripts/baselines.sh   # the paper's method
+#   PROTOCOL=1 AGENTS="dagger sac-cirl" bash scripts/baselines.sh       # v1 (the paper's scenes): scene/none, beside the paper's tables
+#   PROTOCOL=1 OUT=runs/grid SKIP_PUBLISHED=0 CONFIGS="ground-truth:scene ground-truth:target ground-truth:none \
+#     ground-truth:attention noisy:scene noisy:target noisy:attention" bash scripts/baselines.sh   # v1's 63-run grid (leaderboard/)
 #
-# Each run of AGENT (default dagger; or sac-cirl) for (task, builder, encoder, seed) trains under
-# the task's standard budget (baselines/$AGENT.toml), or takes the shipped checkpoint of
-# baselines/checkpoints/$AGENT/ where one matches, then plays the task's frozen episode set. JOBS runs go side by side (default 2: one
-# per core). Everything resumes: rerun the same command after an interruption and finished
-# trainings and recorded episodes are kept. Records: runs/grid/<task>/<run>/records.sqlite.
+# Each run of an agent (AGENTS: dagger, sac-cirl) for (task, builder:encoder of CONFIGS, seed) trains
+# once under the agent's standard budget (baselines/<agent>.toml), or takes the shipped checkpoint of
+# baselines/checkpoints/<agent>/ where one matches, then plays its episodes into one records database,
+# OUT/<task>/<agent>-<builder>-<encoder>-seed<S>/records.sqlite (log: that folder's name + .log):
+#   - protocol 2 (layouts that vary): trained on train layouts, played on val (to choose) and test
+#     (to report); its reference agents' rows are runs/validity's (`sgbench validity`);
+#   - protocol 1 (the paper's fixed scenes): the task's frozen episode set, after the reference
+#     agents (oracle, random: OUT/<task>/<agent>/).
+# Runs are seed-major (seed 0 of every task and configuration first), JOBS side by side (default 2:
+# one per core), and resume: rerun the same command after an interruption and finished trainings and
+# recorded episodes are kept. A run already published in leaderboard/v<PROTOCOL>/records/ is skipped,
+# so the grid resumes on a fresh clone where runs/ is empty (SKIP_PUBLISHED=0 plays it again).
+# Nothing here chooses a setting: the standard settings are fixed in baselines/<agent>.toml; any
+# comparison that picks one reads the val rows (README, "Protocol v2").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SGBENCH=${SGBENCH:-.venv/bin/sgbench}
-TASKS=${TASKS:-"pole two-wall random-chairs"}
+PROTOCOL=${PROTOCOL:-2}
+case "$PROTOCOL" in
+  1) default_configs="ground-truth:scene ground-truth:none" splits="-" ;;
+  2) default_configs="ground-truth:scene ground-truth:none ground-truth:target" splits="val test" ;;
+  *) echo "scripts/baselines.sh: PROTOCOL=$PROTOCOL: no such protocol; use 1 or 2" >&2; exit 2 ;;
+esac
+TASKS=${TASKS:-"two-wall random-chairs pole"}
 SEEDS=${SEEDS:-"0 1 2"}
 JOBS=${JOBS:-2}
-AGENT=${AGENT:-dagger}
-# the shipped configuration first, then the other graph encoders, the graph-free baseline, noisy graphs
-CONFIGS=${CONFIGS:-"ground-truth:scene ground-truth:target ground-truth:none ground-truth:attention noisy:scene noisy:target noisy:attention"}
-OUT=${OUT:-runs/grid}
+AGENTS=${AGENTS:-${AGENT:-dagger}}
+CONFIGS=${CONFIGS:-$default_configs}
+OUT=${OUT:-runs/v$PROTOCOL-grid}
+SKIP_PUBLISHED=${SKIP_PUBLISHED:-1}
+PUBLISHED=leaderboard/v$PROTOCOL/records
 
-for task in $TASKS; do
-  for agent in oracle random; do
-    "$SGBENCH" evaluate --task "$task" --agent "$agent" --workers "$JOBS" --out "$OUT/$task/$agent" --quiet
-  done
-done
-
-for task in $TASKS; do
-  for config in $CONFIGS; do
-    for seed in $SEEDS; do
-      echo "$task ${config%%:*} ${config##*:} $seed"
+if [ "$PROTOCOL" = 1 ]; then
+  for task in $TASKS; do
+    for agent in oracle random; do
+      "$SGBENCH" evaluate --task "$task" --protocol 1 --agent "$agent" --workers "$JOBS" --out "$OUT/$task/$agent" --quiet
     done
   done
-done | SGBENCH="$SGBENCH" OUT="$OUT" AGENT="$AGENT" xargs -r -P "$JOBS" -L 1 sh -c '
-  log="$OUT/$1/logs/$AGENT-$2-$3-seed$4.log"; mkdir -p "$(dirname "$log")"  # appended: a rerun keeps the training log
-  echo "$AGENT $1 $2 $3 seed $4 (log: $log)"
-  "$SGBENCH" evaluate --task "$1" --agent "$AGENT" --builder "$2" --encoder "$3" --seeds "$4" \
-      --out "$OUT/$1/$AGENT-$2-$3-seed$4" --quiet >> "$log" 2>&1 || { echo "FAILED: see $log"; exit 255; }
-' _
-
-# ship the scene-encoder checkpoints (policy weights only) so that evaluate and the demo need no training
-for task in $TASKS; do
-  for seed in $SEEDS; do
-    run="$task-ground-truth-scene-state-seed$seed"
-    src="$OUT/$task/$AGENT-ground-truth-scene-seed$seed/checkpoints/$AGENT-$run/model.zip"
-    if [ -f "$src" ] && [ "$src" -nt "baselines/checkpoints/$AGENT/$run/model.zip" ]; then  # new or retrained only
-      "$(dirname "$SGBENCH")/python" -c 'import sys; from sgbench.train import export_checkpoint; print(export_checkpoint(*sys.argv[1:]))' \
-          "$src" "baselines/checkpoints/$AGENT/$run"
-    fi
+fi
+for seed in $SEEDS; do
+  for task in $TASKS; do
+    for agent in $AGENTS; do
+      for config in $CONFIGS; do
+        name="$agent-${config%%:*}-${config##*:}-seed$seed"
+        if [ "$SKIP_PUBLISHED" = 1 ] && [ -f "$PUBLISHED/$task/$name/records.sqlite.gz" ]; then
+          echo "skip $task $name: published in $PUBLISHED" >&2; continue
+        fi
+        echo "$task $agent ${config%%:*} ${config##*:} $seed"
+      done
+    done
   done
-done
-
-"$SGBENCH" leaderboard "$OUT" --no-committed --out leaderboard
+done | SGBENCH="$SGBENCH" OUT="$OUT" PROTOCOL="$PROTOCOL" SPLITS="$splits" xargs -r -P "$JOBS" -L 1 sh -c '
+  dir="$OUT/$1/$2-$3-$4-seed$5"; log="$dir.log"; mkdir -p "$OUT/$1"   # appended: a rerun keeps the training log
+  echo "$(date -u +%H:%M) start $2 $1 $3 $4 seed $5 (log: $log)"
+  for split in $SPLITS; do
+    [ "$split" = - ] && split_arg="" || split_arg="--split $split"
+    "$SGBENCH" evaluate --task "$1" --protocol "$PROTOCOL" $split_arg --agent "$2" --builder "$3" --encoder "$4" \
+        --seeds "$5" --out "$dir" --quiet >> "$log" 2>&1 || { echo "FAILED: see $log"; exit 255; }
+  done
+  echo "$(date -u +%H:%M) done $2 $1 $3 $4 seed $5"
+' _

@@ -4,8 +4,8 @@
 # chosen runs' checkpoints (actor only, as `sgbench evaluate` finds them) in
 # baselines/checkpoints/<agent>/, then compile leaderboard/v<PROTOCOL>/.
 #
-#   bash scripts/publish.sh               # protocol v2: runs/v2-grid (scripts/baselines-v2.sh) and runs/validity
-#   PROTOCOL=1 bash scripts/publish.sh    # protocol v1, the paper's scenes: runs/v1-grid (scripts/baselines-v1.sh)
+#   bash scripts/publish.sh               # protocol v2: runs/v2-grid (scripts/baselines.sh) and runs/validity
+#   PROTOCOL=1 bash scripts/publish.sh    # protocol v1, the paper's scenes: runs/v1-grid (PROTOCOL=1 bash scripts/baselines.sh)
 #
 # A shipped checkpoint is the trained one less its critics and optimizer state (export_checkpoint:
 # it acts identically) with its training log (episodes.csv); the published records name it, with
@@ -59,15 +59,7 @@ for db in "$GRID"/*/*/records.sqlite ${REFERENCE:+"$REFERENCE"/*/records.sqlite}
     snapshot "$db" "$plain"
   fi
   if [ -n "$ship" ]; then  # ship it and name it, with its SHA-256, in the records
-    sha=$("$PYTHON" - "$ckpt" "$ship" <<'PY'
-import sys
-from pathlib import Path
-from sgbench.records import checkpoint_sha256
-from sgbench.training.checkpoints import export_checkpoint
-src, ship = sys.argv[1], Path(sys.argv[2])
-print(checkpoint_sha256(ship / "model.zip" if (ship / "model.zip").exists() else export_checkpoint(src, ship)))
-PY
-)
+    sha=$(ship_checkpoint "$ckpt" "$ship")
     sqlite3 "$plain" "UPDATE runs SET checkpoint='$ship/model.zip', checkpoint_sha256='$sha'; VACUUM;"
   fi
   pack "$plain" "$dest"

@@ -9,7 +9,7 @@
 # Ground-truth-trained checkpoints are the shipped ones (baselines/checkpoints/dagger/; one the grid
 # trained but scripts/publish.sh has not shipped yet is shipped first, as publish.sh would);
 # noisy-trained ones come from the v2 grid's runs (GRID, `CONFIGS="noisy:target ..." bash
-# scripts/baselines-v2.sh`); a missing one is skipped with a line. Each sweep is
+# scripts/baselines.sh`); a missing one is skipped with a line. Each sweep is
 # OUT/<task>/dagger-<train builder>-<encoder>-seed<S>/ (records.sqlite),
 # JOBS side by side. A sweep whose test records are complete at every level is copied to
 # leaderboard/robustness/records/; the board (leaderboard/robustness/) is compiled from those and
@@ -41,8 +41,7 @@ if [ "${PUBLISH_ONLY:-0}" != 1 ]; then
           if [ "$train" = ground-truth ]; then
             shipped=baselines/checkpoints/dagger/$run/model.zip
             if [ ! -f "$shipped" ] && [ -f "$ckpt" ]; then  # trained, not yet published: ship it as publish.sh would
-              "$PYTHON" -c 'import sys; from sgbench.train import export_checkpoint; export_checkpoint(*sys.argv[1:])' \
-                  "$ckpt" "$(dirname "$shipped")" >&2
+              ship_checkpoint "$ckpt" "$(dirname "$shipped")" > /dev/null
             fi
             ckpt=$shipped
           fi

@@ -51,3 +51,17 @@ publish_records() {
   snapshot "$1" "$plain"
   pack "$plain" "$2"
 }
+
+# ship_checkpoint SRC DIR: DIR/model.zip becomes the trained checkpoint SRC less its critics and
+# optimizer state (export_checkpoint: it acts identically), with its training log; one already
+# there is kept. Prints its SHA-256, as the records name it. Uses $PYTHON (default .venv/bin/python).
+ship_checkpoint() {
+  "${PYTHON:-.venv/bin/python}" - "$1" "$2" <<'PY'
+import sys
+from pathlib import Path
+from sgbench.records import checkpoint_sha256
+from sgbench.training.checkpoints import export_checkpoint
+src, ship = sys.argv[1], Path(sys.argv[2])
+print(checkpoint_sha256(ship / "model.zip" if (ship / "model.zip").exists() else export_checkpoint(src, ship)))
+PY
+}
