@@ -22,8 +22,8 @@ bench: setup
 	$(VENV)/bin/sgbench bench env
 	$(VENV)/bin/sgbench bench train
 
-# the leaderboard's baseline grid (hours: 63 dagger runs of ~10 min, 2 side by side; resumable;
-# AGENT=sac-cirl for the paper's method)
+# the baseline grid (hours: runs of 10-30 min with val and test, 2 side by side; resumable; skips
+# published runs; PROTOCOL=1 for the paper's scenes, AGENTS=sac-cirl for the paper's method, CONFIGS=)
 baselines: setup
 	SGBENCH=$(VENV)/bin/sgbench bash scripts/baselines.sh
 
