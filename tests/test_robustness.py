@@ -342,6 +342,30 @@ def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing(monkey
     assert robustness_curves(_synthetic({"scene": [(1.0, 0.8, 1, 1)]}, 0.5)).empty  # one level: no curve
 
 
+def test_one_noise_source_at_a_time_gives_a_curve_of_its_own(monkeypatch):
+    """A grid of noise sources: a sweep with `--builder-opt miss_prob=0 --builder-opt false_positives=0`
+    (jitter and confusion alone) beside the default one is a curve of its own, named by its options,
+    against the same `none` reference; the default sweep's points are not mixed into it."""
+    from sgbench import stats
+    from sgbench.robustness import falls_below_none, robustness_curves
+
+    monkeypatch.setattr(stats, "REPS", 200)
+    every = _synthetic({"target": [(0.0, 0.9, 1.0, 1.0), (1.0, 0.4, 0.6, 0.7)]}, none_sr=0.5)
+    alone = _synthetic({"target": [(0.0, 0.9, 1.0, 1.0), (1.0, 0.8, 0.9, 0.9)]}, none_sr=None)
+    alone["builder_options"] = [json.dumps(dict(json.loads(o), miss_prob=0.0, false_positives=0.0))
+                                for o in alone["builder_options"]]
+    alone["config_hash"] += "-jitter"
+    alone["run_id"] += "-jitter"
+    curves = robustness_curves(pd.concat([every, alone], ignore_index=True))
+    assert curves["curve"].nunique() == 2 and (curves["none_SR"] == 0.5).all()
+    by_builder = {b: g.set_index("level")["SR"].to_dict() for b, g in curves.groupby("builder")}
+    assert by_builder == {'noisy (noise="per-layout")': {0.0: 0.9, 1.0: 0.4},
+                          'noisy (false_positives=0.0, miss_prob=0.0, noise="per-layout")': {0.0: 0.9, 1.0: 0.8}}
+    verdicts = falls_below_none(curves).set_index("builder")
+    assert verdicts.loc['noisy (noise="per-layout")', "below_level"] == 1.0
+    assert np.isnan(verdicts.loc['noisy (false_positives=0.0, miss_prob=0.0, noise="per-layout")', "below_level"])
+
+
 def test_leaderboard_writes_the_robustness_board(tmp_path, monkeypatch):
     from sgbench import stats
     from sgbench.leaderboard import write_leaderboard
