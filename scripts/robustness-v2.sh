@@ -74,8 +74,12 @@ for task in $TASKS; do
   for r in leaderboard/v2/records/"$task"/dagger-ground-truth-none-seed*/records.sqlite.gz; do [ -f "$r" ] && refs+=("$r"); done
 done
 "$SGBENCH" leaderboard "$DEST/records" "${refs[@]}" --no-committed --out "$DEST"
-# the issue's leaderboard/robustness.md: the board's, with its plot's path from leaderboard/ (MD)
+# the issue's leaderboard/robustness.md: the board's, with its plot's path from leaderboard/ (MD), then
+# what the curves say ($DEST/NOTES.md, hand-written; the board's README.md ends with it too)
 if [ -f "$DEST/robustness.md" ]; then
-  sed 's#(robustness\.png)#(robustness/robustness.png)#g; s#(robustness\.csv)#(robustness/robustness.csv)#g' \
-      "$DEST/robustness.md" > "$MD"
+  { sed 's#(robustness\.png)#(robustness/robustness.png)#g; s#(robustness\.csv)#(robustness/robustness.csv)#g' \
+        "$DEST/robustness.md"
+    if [ -f "$DEST/NOTES.md" ]; then echo; cat "$DEST/NOTES.md"; fi
+  } > "$MD.partial"
+  mv -f "$MD.partial" "$MD"
 fi

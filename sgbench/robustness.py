@@ -255,7 +255,10 @@ def _reference(refs: pd.DataFrame, run) -> pd.Series | None:
 
 
 def falls_below_none(curves: pd.DataFrame) -> pd.DataFrame:
-    """Per curve (graph encoders with a ``none`` reference): ``below_level`` (the first level whose
+    """Per curve (graph encoders with a ``none`` reference): ``stops_level`` (the first level whose
+    seed-aware interval no longer lies wholly above none's: where the encoder stops beating it; NaN if
+    it beats it at every level), that level's ``stops_node_recall`` and ``stops_miou``;
+    ``below_level`` (the first level whose
     SR is under none's; NaN if none is), that level's ``below_node_recall`` and ``below_miou``,
     ``cross_level`` / ``cross_node_recall`` / ``cross_miou`` (where the line from the last level
     at or above none's SR to the first under it meets it; the first level itself where it is
@@ -273,7 +276,7 @@ def falls_below_none(curves: pd.DataFrame) -> pd.DataFrame:
                    SR_first=c["SR"].iloc[0], SR_last=c["SR"].iloc[-1])
         nan = float("nan")
         row.update(below_level=nan, below_node_recall=nan, below_miou=nan, cross_level=nan, cross_node_recall=nan,
-                   cross_miou=nan, apart_level=nan)
+                   cross_miou=nan, apart_level=nan, stops_level=nan, stops_node_recall=nan, stops_miou=nan)
         ref = first["none_SR"]
         if str(first["encoder"]).split(" (")[0] == "none":
             row["verdict"] = "the reference (graph-free)"
@@ -282,10 +285,21 @@ def falls_below_none(curves: pd.DataFrame) -> pd.DataFrame:
         else:
             under = np.flatnonzero(c["SR"].to_numpy() < ref)
             apart = np.flatnonzero(c["SR_hi"].to_numpy() < first["none_lo"])
+            not_above = np.flatnonzero(~(c["SR_lo"].to_numpy() > first["none_hi"]))
             if len(apart):
                 row["apart_level"] = float(c["level"].iloc[apart[0]])
+            if not len(not_above):
+                beats = f"beats none at every level (up to {c['level'].iloc[-1]:g})"
+            else:
+                k = int(not_above[0])
+                stop = c.iloc[k]
+                row.update(stops_level=float(stop["level"]), stops_node_recall=stop["graph_node_recall"],
+                           stops_miou=stop["graph_miou"])
+                beats = (f"beats none up to level {c['level'].iloc[k - 1]:g}" if k else
+                         "never beats none (the intervals meet from the first level)")
             if not len(under):
-                row["verdict"] = f"at or above none at every level (up to {c['level'].iloc[-1]:g})"
+                row["verdict"] = beats if not len(not_above) else \
+                    f"{beats}; at or above none at every level (up to {c['level'].iloc[-1]:g})"
             else:
                 j = int(under[0])
                 b = c.iloc[j]
@@ -294,7 +308,7 @@ def falls_below_none(curves: pd.DataFrame) -> pd.DataFrame:
                 if j == 0:
                     row.update(cross_level=float(b["level"]), cross_node_recall=b["graph_node_recall"],
                                cross_miou=b["graph_miou"])
-                    row["verdict"] = f"under none from the first level ({b['level']:g})"
+                    row["verdict"] = f"{beats}; under none from the first level ({b['level']:g})"
                 else:
                     a = c.iloc[j - 1]
                     t = (a["SR"] - ref) / (a["SR"] - b["SR"])
@@ -302,7 +316,7 @@ def falls_below_none(curves: pd.DataFrame) -> pd.DataFrame:
                                cross_node_recall=a["graph_node_recall"] + t * (b["graph_node_recall"]
                                                                                - a["graph_node_recall"]),
                                cross_miou=a["graph_miou"] + t * (b["graph_miou"] - a["graph_miou"]))
-                    row["verdict"] = f"falls under none between levels {a['level']:g} and {b['level']:g}"
+                    row["verdict"] = f"{beats}; falls under none between levels {a['level']:g} and {b['level']:g}"
         out.append(row)
     return pd.DataFrame(out)
 
@@ -324,21 +338,24 @@ def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustn
     lines = ["# Robustness: success rate against graph quality", "",
              "Each curve is one agent and encoder evaluated on the `noisy` builder's graphs at several severity "
              "levels (`sgbench robustness`; level 0: ground truth, 1: the builder's default noise, 2: twice it; "
-             "`sgbench/builders/noisy.py`). Graph quality is the mean over the level's episodes of the quality of "
+             "from 10 on, every object is missed and the graph holds false positives only; `sgbench/builders/noisy.py`). Graph quality is the mean over the level's episodes of the quality of "
              "the graph each episode's agent saw, as `sgbench graph-quality` scores it (node recall: objects found "
              "with their tag and box IoU >= 0.25; mIoU: semantic segmentation of the ground-truth box surfaces; "
              "`sgbench/quality.py`). SR is the seed-aware mean with its 95% interval (`sgbench/stats.py`). The "
              "reference is the graph-free `none` encoder of the same agent, budget, task and split, whose SR does "
              "not depend on the graph. Success rates in %.", "",
              "## Where each encoder stops beating `none`", "",
-             "'first level under none': the first level whose SR is below none's (with that level's node recall "
-             "and mIoU); 'crossing': where the line between the levels around it meets none's SR; 'intervals "
+             "'stops beating none at level': the first level whose seed-aware interval no longer lies wholly above "
+             "none's (with that level's node recall and mIoU); 'first level under none': the first level whose SR "
+             "is below none's; 'crossing': where the line between the levels around it meets none's SR; 'intervals "
              "apart from': the first level whose seed-aware interval lies wholly below none's.", "",
              "| task | split | agent | trained on | encoder | builder | levels | seeds | none SR | SR at first / last "
-             "level | first level under none (node recall, mIoU) | crossing: level (node recall, mIoU) | intervals "
-             "apart from level | verdict |",
-             "|" + "---|" * 14]
+             "level | stops beating none at level (node recall, mIoU) | first level under none (node recall, mIoU) "
+             "| crossing: level (node recall, mIoU) | intervals apart from level | verdict |",
+             "|" + "---|" * 15]
     for _, r in verdicts.iterrows():
+        stops = "" if r["stops_level"] != r["stops_level"] else (
+            f"{_lv(r['stops_level'])} ({_q(r['stops_node_recall'])}, {_q(r['stops_miou'])})")
         below = "" if r["below_level"] != r["below_level"] else (
             f"{_lv(r['below_level'])} ({_q(r['below_node_recall'])}, {_q(r['below_miou'])})")
         cross = "" if r["cross_level"] != r["cross_level"] else (
@@ -346,7 +363,7 @@ def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustn
         lines.append("| " + " | ".join([
             str(r["task"]), str(r["split"]), str(r["agent"]), str(r["trained_on"]), str(r["encoder"]),
             str(r["builder"]), str(r["levels"]), str(r["seeds"]), _pct(r["none_SR"]),
-            f"{_pct(r['SR_first'])} / {_pct(r['SR_last'])}", below, cross, _lv(r["apart_level"]),
+            f"{_pct(r['SR_first'])} / {_pct(r['SR_last'])}", stops, below, cross, _lv(r["apart_level"]),
             str(r["verdict"])]) + " |")
     lines += ["", f"![robustness]({image})", "", "## Every point", "",
               "| task | split | agent | trained on | encoder | builder | level | SR [seed-aware 95%] | seeds | "

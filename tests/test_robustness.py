@@ -332,9 +332,14 @@ def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing(monkey
     assert scene["cross_level"] == pytest.approx(1 + 0.1 / 0.3)  # 0.6 at level 1, 0.3 at level 2, none 0.5
     assert scene["cross_node_recall"] == pytest.approx(0.6 - 0.3 / 3)
     assert scene["cross_miou"] == pytest.approx(0.7 - 0.3 / 3)
-    assert np.isnan(verdicts.loc["target", "below_level"]) and "every level" in verdicts.loc["target", "verdict"]
+    # 400 episodes a point: the intervals are about +-0.05, so scene (0.6 at level 1) still beats none (0.5) there
+    assert scene["stops_level"] == 2.0 and scene["stops_node_recall"] == pytest.approx(0.3)
+    assert scene["verdict"] == "beats none up to level 1; falls under none between levels 1 and 2"
+    assert np.isnan(verdicts.loc["target", "below_level"]) and np.isnan(verdicts.loc["target", "stops_level"])
+    assert verdicts.loc["target", "verdict"] == "beats none at every level (up to 2)"
     assert verdicts.loc["attention", "below_level"] == 0.0 and "from the first level" in \
         verdicts.loc["attention", "verdict"]
+    assert verdicts.loc["attention", "stops_level"] == 0.0 and "never beats none" in verdicts.loc["attention", "verdict"]
     # 400 episodes a point: the intervals (about +-0.05) are apart only at 0.2 or more below none's 0.5
     assert scene["apart_level"] == 2.0 and verdicts.loc["attention", "apart_level"] == 0.0
     no_ref = falls_below_none(robustness_curves(_synthetic({"scene": [(0.0, 0.8, 1, 1), (1.0, 0.6, .6, .7)]}, None)))
@@ -380,7 +385,7 @@ def test_leaderboard_writes_the_robustness_board(tmp_path, monkeypatch):
     md = (tmp_path / "board" / "robustness.md").read_text()
     table = [line for line in md.splitlines() if line.startswith("| two-wall | test | dagger | ground-truth | scene")]
     assert table and "falls under none between levels 1 and 2" in table[0] and "1.33 (0.500, 0.600)" in table[0]
-    assert "at or above none at every level" in md
+    assert "beats none at every level (up to 2)" in md and "| 2 (0.300, 0.400) |" in table[0]  # stops beating at 2
     readme = (tmp_path / "board" / "README.md").read_text()
     assert "## Robustness" in readme and "falls under none between levels 1 and 2" in readme
     assert (tmp_path / "board" / "robustness.png").stat().st_size > 1000
