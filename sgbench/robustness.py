@@ -207,7 +207,8 @@ def robustness_curves(frame: pd.DataFrame) -> pd.DataFrame:
     """The points of every curve in ``frame`` (records as :func:`sgbench.leaderboard.load_records`
     gives them): one row per (curve, level) with ``curve`` (a number), the curve's labels,
     ``level``, ``SR`` (seed-aware: the mean of per-seed rates), ``SR_lo``/``SR_hi`` (its 95%
-    interval), ``seeds``, ``episodes``, the mean of each graph-quality column, and the ``none``
+    interval), ``seeds``, ``episodes``, the mean of each graph-quality column, ``collision`` and
+    ``time_out`` (shares of the level's episodes), and the ``none``
     reference's ``none_SR``/``none_lo``/``none_hi``/``none_config`` (NaN/"" where none). Empty
     where no configuration has records at two levels or more."""
     if frame.empty or "builder_options" not in frame:
@@ -237,6 +238,7 @@ def robustness_curves(frame: pd.DataFrame) -> pd.DataFrame:
                        SR=s.SR, SR_lo=s.SR_lo, SR_hi=s.SR_hi, seeds=s.seeds, episodes=len(records),
                        config_hash=pick["config_hash"])
             row.update({c: _mean(records, c) for c in GRAPH_QUALITY_COLUMNS})
+            row.update(collision=_mean(records, "collision"), time_out=_mean(records, "time_out"))
             row.update(ref_cols)
             rows.append(row)
         curve_id += 1
@@ -366,16 +368,17 @@ def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustn
             f"{_pct(r['SR_first'])} / {_pct(r['SR_last'])}", stops, below, cross, _lv(r["apart_level"]),
             str(r["verdict"])]) + " |")
     lines += ["", f"![robustness]({image})", "", "## Every point", "",
-              "| task | split | agent | trained on | encoder | builder | level | SR [seed-aware 95%] | seeds | "
-              "episodes | node precision | node recall | box IoU | mIoU | none SR [95%] |",
-              "|" + "---|" * 15]
+              "How the other episodes end: 'collisions' and 'time-outs' are shares of the level's episodes (%).", "",
+              "| task | split | agent | trained on | encoder | builder | level | SR [seed-aware 95%] | collisions | "
+              "time-outs | seeds | episodes | node precision | node recall | box IoU | mIoU | none SR [95%] |",
+              "|" + "---|" * 17]
     for _, r in curves.sort_values(["curve", "level"]).iterrows():
         none = ("" if r["none_SR"] != r["none_SR"] else
                 f"{_pct(r['none_SR'])} [{_pct(r['none_lo'])}, {_pct(r['none_hi'])}]")
         lines.append("| " + " | ".join([
             str(r["task"]), str(r["split"]), str(r["agent"]), str(r["trained_on"]), str(r["encoder"]),
             str(r["builder"]), _lv(r["level"]), f"{_pct(r['SR'])} [{_pct(r['SR_lo'])}, {_pct(r['SR_hi'])}]",
-            str(r["seeds"]), str(r["episodes"]), _q(r["graph_node_precision"]), _q(r["graph_node_recall"]),
+            _pct(r["collision"]), _pct(r["time_out"]), str(r["seeds"]), str(r["episodes"]), _q(r["graph_node_precision"]), _q(r["graph_node_recall"]),
             _q(r["graph_box_iou"]), _q(r["graph_miou"]), none]) + " |")
     return "\n".join(lines) + "\n"
 

@@ -302,7 +302,7 @@ def _synthetic(curves: dict, none_sr: float | None, seeds=(0, 1), n=200, task="t
                                  builder=builder, builder_options=json.dumps(options), encoder=encoder,
                                  encoder_options="{}", text_encoder="minilm", seed=seed, budget=1000,
                                  standard_budget=1000, checkpoint=f"ck{seed}.zip", start_distance=[1.0, 2.0][i % 2],
-                                 success=int(i < k), spl=0.5, collision=0, time_out=0, steps=100, set_size=n,
+                                 success=int(i < k), spl=0.5, collision=int(i >= k), time_out=0, steps=100, set_size=n,
                                  graph_node_precision=recall, graph_node_recall=recall, graph_box_iou=recall,
                                  graph_miou=miou))
 
@@ -326,6 +326,8 @@ def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing(monkey
     curves = robustness_curves(frame)
     assert set(curves["encoder"]) == {"scene", "target", "attention"} and (curves["none_SR"] == 0.5).all()
     assert set(curves["trained_on"]) == {"ground-truth"}
+    # how the other episodes end: here every failure is a collision
+    assert np.allclose(curves["collision"], 1 - curves["SR"]) and (curves["time_out"] == 0).all()
     verdicts = falls_below_none(curves).set_index("encoder")
     scene = verdicts.loc["scene"]
     assert scene["below_level"] == 2.0 and scene["below_node_recall"] == pytest.approx(0.3)
