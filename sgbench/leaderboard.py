@@ -83,7 +83,14 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
         frames.append(df)
     if not frames:
         return pd.DataFrame()
-    frame = pd.concat(frames, ignore_index=True)
+    # a column with no value in one database (the reference agents' graph quality, say) takes no part in the
+    # dtypes, pandas' rule until now, kept explicitly (its FutureWarning); one with none anywhere stays None
+    columns = list(dict.fromkeys(c for df in frames for c in df.columns))
+    frame = pd.concat([df.dropna(axis=1, how="all") for df in frames], ignore_index=True)
+    for column in columns:
+        if column not in frame:
+            frame[column] = pd.Series([None] * len(frame), index=frame.index, dtype=object)
+    frame = frame[columns]
     if "checkpoint_sha256" in frame:  # one run id in two databases must be one agent (the same checkpoint file)
         hashed = frame.dropna(subset=["checkpoint_sha256"]).drop_duplicates(["run_id", "checkpoint_sha256", "source"])
         clash = hashed[hashed.groupby("run_id")["checkpoint_sha256"].transform("nunique") > 1]
