@@ -335,12 +335,21 @@ def _lv(v) -> str:
     return "" if v != v else f"{v:.2f}".rstrip("0").rstrip(".")
 
 
+def _at_level(verdict, name: str) -> str:
+    """A verdict's ``<name>_level`` with its node recall and mIoU, "level (recall, mIoU)"; "" where none."""
+    level = verdict[f"{name}_level"]
+    if level != level:
+        return ""
+    return f"{_lv(level)} ({_q(verdict[f'{name}_node_recall'])}, {_q(verdict[f'{name}_miou'])})"
+
+
 def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustness.png") -> str:
     """``robustness.md``: where each encoder falls below ``none``, the plot, then every point."""
     lines = ["# Robustness: success rate against graph quality", "",
              "Each curve is one agent and encoder evaluated on the `noisy` builder's graphs at several severity "
              "levels (`sgbench robustness`; level 0: ground truth, 1: the builder's default noise, 2: twice it; "
-             "from 10 on, every object is missed and the graph holds false positives only; `sgbench/builders/noisy.py`). Graph quality is the mean over the level's episodes of the quality of "
+             "from 10 on, every object is missed and the graph holds false positives only; "
+             "`sgbench/builders/noisy.py`). Graph quality is the mean over the level's episodes of the quality of "
              "the graph each episode's agent saw, as `sgbench graph-quality` scores it (node recall: objects found "
              "with their tag and box IoU >= 0.25; mIoU: semantic segmentation of the ground-truth box surfaces; "
              "`sgbench/quality.py`). SR is the seed-aware mean with its 95% interval (`sgbench/stats.py`). The "
@@ -356,12 +365,7 @@ def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustn
              "| crossing: level (node recall, mIoU) | intervals apart from level | verdict |",
              "|" + "---|" * 15]
     for _, r in verdicts.iterrows():
-        stops = "" if r["stops_level"] != r["stops_level"] else (
-            f"{_lv(r['stops_level'])} ({_q(r['stops_node_recall'])}, {_q(r['stops_miou'])})")
-        below = "" if r["below_level"] != r["below_level"] else (
-            f"{_lv(r['below_level'])} ({_q(r['below_node_recall'])}, {_q(r['below_miou'])})")
-        cross = "" if r["cross_level"] != r["cross_level"] else (
-            f"{_lv(r['cross_level'])} ({_q(r['cross_node_recall'])}, {_q(r['cross_miou'])})")
+        stops, below, cross = (_at_level(r, name) for name in ("stops", "below", "cross"))
         lines.append("| " + " | ".join([
             str(r["task"]), str(r["split"]), str(r["agent"]), str(r["trained_on"]), str(r["encoder"]),
             str(r["builder"]), str(r["levels"]), str(r["seeds"]), _pct(r["none_SR"]),
@@ -378,7 +382,8 @@ def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustn
         lines.append("| " + " | ".join([
             str(r["task"]), str(r["split"]), str(r["agent"]), str(r["trained_on"]), str(r["encoder"]),
             str(r["builder"]), _lv(r["level"]), f"{_pct(r['SR'])} [{_pct(r['SR_lo'])}, {_pct(r['SR_hi'])}]",
-            _pct(r["collision"]), _pct(r["time_out"]), str(r["seeds"]), str(r["episodes"]), _q(r["graph_node_precision"]), _q(r["graph_node_recall"]),
+            _pct(r["collision"]), _pct(r["time_out"]), str(r["seeds"]), str(r["episodes"]),
+            _q(r["graph_node_precision"]), _q(r["graph_node_recall"]),
             _q(r["graph_box_iou"]), _q(r["graph_miou"]), none]) + " |")
     return "\n".join(lines) + "\n"
 
