@@ -21,6 +21,7 @@ import argparse
 import numpy as np
 import torch
 
+from sgbench.agents.sac_cirl import observation_batch
 from sgbench.sim.gym_env import NavigationGymEnv
 from sgbench.text import DEFAULT_TEXT_ENCODER
 from sgbench.training.cirl_sac import CirlSAC
@@ -33,11 +34,10 @@ def gradients(model: CirlSAC, observations: list[dict]) -> tuple[np.ndarray, np.
     """(graph, pose): per observation, the Frobenius norm of d(pre-squash action mean) with respect
     to all node centres (x, y) and to the pose (x, y)."""
     actor = model.policy.actor
-    spaces = model.observation_space.spaces
+    shapes = {k: (1,) + tuple(space.shape) for k, space in model.observation_space.spaces.items()}
     graph_norm, pose_norm = [], []
     for obs in observations:
-        tensors = {k: torch.as_tensor(np.asarray(obs[k])).reshape((1,) + spaces[k].shape).float()
-                   for k in spaces}
+        tensors = observation_batch(obs, shapes)
         for key in ("graph", "pose"):
             tensors[key].requires_grad_(True)
         mean, _, _ = actor.get_action_dist_params(tensors)

@@ -12,6 +12,13 @@ TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share", "shaping")
 """``agent_options`` keys that only training reads (``--agent-opt curriculum=false``)."""
 
 
+def observation_batch(obs, shapes: dict) -> dict:
+    """One observation as the policy's batch of one: float32 tensors, ``shapes[key]`` = (1, *space's shape)."""
+    import torch
+
+    return {k: torch.as_tensor(np.asarray(obs[k])).reshape(shape).float() for k, shape in shapes.items()}
+
+
 def _switch(options: dict, key: str):
     return None if options.get(key) is None else bool(options[key])
 
@@ -169,9 +176,7 @@ class SacAgent:
 
         policy = self.model.policy
         with torch.no_grad():
-            tensors = {k: torch.as_tensor(np.asarray(obs[k])).reshape(shape).float()
-                       for k, shape in self._shapes.items()}
-            action = policy.actor(tensors, deterministic=True).numpy().reshape(2)
+            action = policy.actor(observation_batch(obs, self._shapes), deterministic=True).numpy().reshape(2)
         action = policy.unscale_action(action)  # SAC squashes: from [-1, 1] to the action space
         return to_task(self.action_map, np.asarray(action, dtype=np.float32).reshape(2))
 
