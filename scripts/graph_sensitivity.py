@@ -21,7 +21,7 @@ import argparse
 import numpy as np
 import torch
 
-from sgbench.agents.sac_cirl import observation_batch
+from sgbench.agents.sac_cirl import batch_shapes, observation_batch
 from sgbench.sim.gym_env import NavigationGymEnv
 from sgbench.text import DEFAULT_TEXT_ENCODER
 from sgbench.training.cirl_sac import CirlSAC
@@ -34,7 +34,7 @@ def gradients(model: CirlSAC, observations: list[dict]) -> tuple[np.ndarray, np.
     """(graph, pose): per observation, the Frobenius norm of d(pre-squash action mean) with respect
     to all node centres (x, y) and to the pose (x, y)."""
     actor = model.policy.actor
-    shapes = {k: (1,) + tuple(space.shape) for k, space in model.observation_space.spaces.items()}
+    shapes = batch_shapes(model.observation_space)
     graph_norm, pose_norm = [], []
     for obs in observations:
         tensors = observation_batch(obs, shapes)

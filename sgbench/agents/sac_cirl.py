@@ -12,8 +12,13 @@ TRAIN_OPTIONS = ("curriculum", "imitation", "imitation_share", "shaping")
 """``agent_options`` keys that only training reads (``--agent-opt curriculum=false``)."""
 
 
+def batch_shapes(observation_space) -> dict:
+    """Per key of a Dict observation space, the shape of a batch of one: (1, *space's shape)."""
+    return {key: (1,) + tuple(space.shape) for key, space in observation_space.spaces.items()}
+
+
 def observation_batch(obs, shapes: dict) -> dict:
-    """One observation as the policy's batch of one: float32 tensors, ``shapes[key]`` = (1, *space's shape)."""
+    """One observation as the policy's batch of one: float32 tensors of :func:`batch_shapes`' shapes."""
     import torch
 
     return {k: torch.as_tensor(np.asarray(obs[k])).reshape(shape).float() for k, shape in shapes.items()}
@@ -97,7 +102,7 @@ class SacAgent:
                 raise ValueError(f"checkpoint {checkpoint}: observation {key!r} has shape "
                                  f"{got[key].shape if key in got.spaces else None} here, {space.shape} in training")
         self.model.policy.set_training_mode(False)
-        self._shapes = {key: (1,) + tuple(space.shape) for key, space in want.spaces.items()}
+        self._shapes = batch_shapes(want)
 
     @classmethod
     def standard_budget(cls, task: str) -> int:
