@@ -592,7 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="leave out the committed records of the boards' rows (leaderboard/v1/records/, "
                         "leaderboard/v2/records/)")
     p.add_argument("--out", default="out/leaderboard",
-                   help="folder for the tables and plots (the committed board: scripts/publish.sh)")
+                   help="folder for the tables and plots (default: out/leaderboard; the committed boards: scripts/publish.sh)")
     p.set_defaults(func=_cmd_leaderboard)
 
     p = sub.add_parser("robustness", help="(protocol 2, test) success rate against graph quality: sweep the noisy "
