@@ -156,12 +156,35 @@ def _coverage(g: pd.DataFrame) -> dict:
     return dict(set_size=size, partial=bool(size > 0 and (per_seed < size).any()))
 
 
+PARTIAL_SUFFIX = "+partial"
+"""Appended to the ``config_hash`` of a configuration's partial-set seeds when it also has full-set ones."""
+
+
+def _partial_seeds_apart(g: pd.DataFrame) -> pd.DataFrame:
+    """The records of one table, with each configuration's partial-set seeds (``--episodes K``, fewer
+    episodes than the set) under a ``config_hash`` of their own where the configuration also has seeds
+    of the whole set: a quick run of a committed configuration (a new seed, 10 episodes) is a ‡ row
+    beside the committed one and never dilutes it."""
+    if "set_size" not in g or g.empty:
+        return g
+    key = [split_labels(g), g["config_hash"], g["seed"]]
+    size = pd.to_numeric(g["set_size"], errors="coerce").fillna(0).groupby(key).transform("max")
+    partial = (size > 0) & (g.groupby(key)["episode_id"].transform("nunique") < size)
+    mixed = partial & g["config_hash"].isin(set(g.loc[~partial, "config_hash"]))
+    if not mixed.any():
+        return g
+    g = g.copy()
+    g.loc[mixed, "config_hash"] = g.loc[mixed, "config_hash"] + PARTIAL_SUFFIX
+    return g
+
+
 def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.DataFrame]:
     """{(protocol version, track, task): table}, each sorted by SR."""
     tables = {}
     if frame.empty:
         return tables
     for (version, track, task), g in frame.groupby(["protocol_version", "track", "task"]):
+        g = _partial_seeds_apart(g)
         # one row per (split, configuration): val and test never pool, rank or compare (v1: no split)
         table = pd.DataFrame([dict(_row(c), split=split, config_hash=config)
                               for (split, config), c in g.groupby([split_labels(g), "config_hash"])])

@@ -80,6 +80,30 @@ def test_leaderboard_marks_partial_sets_and_ranks_them_apart(tmp_path):
     assert "| episodes |" in text and "| 4 of 10 ‡ |" in text and "| 10 |" in text
 
 
+def test_a_quick_seed_of_a_full_configuration_is_a_row_of_its_own(tmp_path):
+    """A user's new seed of a committed configuration, run on 4 of the 10 episodes, must not pool into
+    (and widen) the full row: it is a ‡ row beside it, with the full row's numbers unchanged."""
+    from sgbench.leaderboard import leaderboard_tables, load_records
+    from sgbench.records import EpisodeRecord, RecordStore, RunInfo
+
+    def run(seed):
+        return RunInfo(task="pole", task_spec_hash="h", episode_set_hash="e", track="state", builder="-",
+                       builder_options={}, encoder="-", encoder_options={}, text_encoder="hashing", agent="a",
+                       agent_options={}, seed=seed, budget=0, standard_budget=0, checkpoint=None, code_version="t",
+                       set_size=10)
+
+    with RecordStore(tmp_path / "records.sqlite") as store:
+        for r, n, wins in ((run(0), 10, 6), (run(1), 10, 8), (run(7), 4, 0)):
+            store.ensure_run(r)
+            for i in range(n):
+                store.add(r.run_id, EpisodeRecord(f"pole-{i:04d}", 0, None, 2.0, 0.1, i < wins, False, False,
+                                                  0.5, 2.0, 2.0, 0.5, 0.1, 50, 0.01))
+    table = next(iter(leaderboard_tables(load_records([tmp_path])).values()))
+    assert list(table["partial"]) == [False, True]
+    assert list(table["seeds"]) == [2, 1] and list(table["episodes"]) == [20, 4]
+    assert table["SR"].tolist() == [0.7, 0.0]
+
+
 def test_an_agent_may_run_a_process_of_its_own_in_each_worker(tmp_path, monkeypatch):
     folder = tmp_path / "plugins"
     folder.mkdir()
