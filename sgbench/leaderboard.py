@@ -21,9 +21,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from sgbench.protocol import ProtocolError, wilson_interval
+from sgbench.protocol import ProtocolError, is_scored, success_distance_of, wilson_interval
 from sgbench.records import TRAIN_KEYS
-from sgbench.stats import STATS_EXPLANATION, has_splits, seed_aware_columns, split_labels, split_rank
+from sgbench.stats import (STATS_EXPLANATION, floor_columns, has_splits, seed_aware_columns, split_labels,
+                           split_rank)
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
 COMMITTED_RECORDS = tuple(Path(__file__).resolve().parents[1] / "leaderboard" / board / "records"
@@ -178,17 +179,27 @@ def _partial_seeds_apart(g: pd.DataFrame) -> pd.DataFrame:
     return g
 
 
+def scored_records(g: pd.DataFrame, version: str, task: str) -> pd.DataFrame:
+    """The records of one (protocol, task) that count: on protocol v2 the scored episodes only (the start
+    farther than the success distance plus :data:`sgbench.protocol.SCORING_MARGIN` from the goal); v1 stays
+    the paper's (every episode counts, its unscored starts flagged on its board)."""
+    if version != "2" or g.empty:
+        return g
+    return g[is_scored(g["start_distance"], success_distance_of(task))]
+
+
 def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.DataFrame]:
     """{(protocol version, track, task): table}, each sorted by SR."""
     tables = {}
     if frame.empty:
         return tables
     for (version, track, task), g in frame.groupby(["protocol_version", "track", "task"]):
-        g = _partial_seeds_apart(g)
+        g = _partial_seeds_apart(scored_records(g, str(version), str(task)))
         # one row per (split, configuration): val and test never pool, rank or compare (v1: no split)
         table = pd.DataFrame([dict(_row(c), split=split, config_hash=config)
                               for (split, config), c in g.groupby([split_labels(g), "config_hash"])])
-        table = table.join(seed_aware_columns(g, table)).assign(_split=lambda t: split_rank(t["split"]))
+        table = table.join(seed_aware_columns(g, table))
+        table = table.join(floor_columns(table)).assign(_split=lambda t: split_rank(t["split"]))
         if not has_splits(g):
             table = table.drop(columns="split")  # v1 tables stay without the column
         tables[(str(version), str(track), str(task))] = (  # partial-set rows apart, after the full-set ones
@@ -250,7 +261,7 @@ def _seed_aware_cells(r) -> list[str]:
     """``[lo, hi]`` (§: one seed, episodes only), IQM, ``P [lo, hi]`` (empty without a ``none`` row)."""
     if "SR_seed_lo" not in r:
         return ["", "", ""]
-    one_seed = " §" if str(r["seed_aware_basis"]).startswith("episodes only") else ""
+    one_seed = " §" if " only (1 seed" in str(r["seed_aware_basis"]) else ""
     p = r["P_gt_none"]
     return [f"[{_fmt(r['SR_seed_lo'])}, {_fmt(r['SR_seed_hi'])}]{one_seed}", _fmt(r["IQM"]),
             "" if p != p else f"{p:.2f} [{r['P_gt_none_lo']:.2f}, {r['P_gt_none_hi']:.2f}]"]
@@ -258,7 +269,7 @@ def _seed_aware_cells(r) -> list[str]:
 
 def markdown_table(table: pd.DataFrame) -> str:
     header = ["agent", "builder", "encoder", "SR@2.0", "SR@2.4", "SR@3.0", "SR (95% CI)", "SR [seed-aware 95%]",
-              "IQM", "P(> none)", "seed std",
+              "IQM", "P(> none)", "vs floor", "seed std",
               "SPL", "collisions", "time-outs", "seeds", "episodes", "budget"]
     if "split" in table:  # protocol v2: the episode set (val / test) of each row
         header.insert(3, "split")
@@ -268,7 +279,8 @@ def markdown_table(table: pd.DataFrame) -> str:
         lines.append("| " + " | ".join([
             r["agent"], r["builder"], r["encoder"], *([r["split"]] if "split" in table else []),
             _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
-            f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", *_seed_aware_cells(r), _fmt(r["SR_seed_std"]),
+            f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", *_seed_aware_cells(r), str(r.get("vs_floor", "")),
+            _fmt(r["SR_seed_std"]),
             _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]), str(r["seeds"]),
             _episodes_cell(r), budget]) + " |")
     return "\n".join(lines)

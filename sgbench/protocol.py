@@ -46,6 +46,35 @@ V2_LAYOUTS = {"val": 40, "test": 50}
 (val 240 episodes on 40 layouts, test 300 on 50)."""
 GENERATOR_SEEDS_V2 = {"pole": 20261216, "two-wall": 20261217, "random-chairs": 20261218}
 
+SCORING_MARGIN = 0.25
+"""Metres beyond the success distance that a start must lie for its episode to be *scored*: an
+episode that starts inside the success distance is won by turning on the spot (the ``spin``
+agent), so it says nothing about finding the goal. Protocol v2's verdicts and headline numbers
+count scored episodes only (its 1.0 m starts are not; 1.5 m and beyond are, with a 1.1 m
+success distance). Protocol v1 stays the paper's: its boards count every episode and flag its
+unscored starts."""
+
+
+def min_scored_distance(success_distance: float) -> float:
+    """The start distance (m) an episode must exceed to be scored (:data:`SCORING_MARGIN`)."""
+    return float(success_distance) + SCORING_MARGIN
+
+
+def is_scored(start_distance, success_distance: float):
+    """Whether episodes starting ``start_distance`` m from the goal are scored (array-friendly)."""
+    return np.asarray(start_distance, dtype=float) > min_scored_distance(success_distance) + 1e-9
+
+
+def success_distance_of(task: str, protocol: str | int = PROTOCOL_V2) -> float:
+    """The task's success distance (m); the default 1.1 m for a task this checkout does not know."""
+    try:
+        return float(get_task_spec(task, int(protocol)).episode.success_distance)
+    except (ValueError, KeyError, OSError):
+        from sgbench.sim.spec import EpisodeSpec
+
+        return float(EpisodeSpec().success_distance)
+
+
 MIN_EPISODES = 300
 GENERATOR_SEEDS = {"pole": 20250301, "two-wall": 20250302, "random-chairs": 20250303}
 """The recorded seeds the shipped episode sets were generated from."""

@@ -53,21 +53,107 @@ def test_seeds_that_agree_give_about_the_episode_level_width():
 def test_one_seed_is_episodes_only_and_says_so():
     frame = records([0.6])
     r = stats.seed_aware(frame)
-    assert r.one_seed and r.basis.startswith("episodes only (1 seed)")
+    assert r.one_seed and r.basis.startswith("episodes only (1 seed;")
     assert 0.6 < (r.SR_hi - r.SR_lo) / wilson_width(frame) < 1.3  # 300 Bernoulli trials either way
 
 
-def test_the_interval_is_rliables_stratified_bootstrap_over_seeds_and_episodes():
-    from rliable.library import get_interval_estimates
+def reference_replicates(arr, reps, seed):
+    """The two-way bootstrap written plainly, one replicate and one seed slot at a time, from the
+    same random draws as :func:`stats.bootstrap_per_seed_rates` (the test's reference)."""
+    rng_clusters = np.random.default_rng(stats.cluster_seed(arr.clusters, arr.strata))
+    weights = np.zeros((reps, arr.n_clusters))
+    for h in np.unique(arr.strata):
+        members = np.flatnonzero(arr.strata == h)
+        weights[:, members] = rng_clusters.multinomial(len(members), [1 / len(members)] * len(members), size=reps)
+    slots = np.random.default_rng(seed).integers(0, len(arr.seeds), size=(reps, len(arr.seeds)))
+    out = np.zeros((reps, len(arr.seeds)))
+    for r in range(reps):
+        for j, s in enumerate(slots[r]):
+            per_stratum = []
+            for h in np.unique(arr.strata):
+                wins = total = 0.0
+                for e in range(arr.scores.shape[1]):
+                    if arr.strata[arr.clusters[e]] == h:
+                        wins += weights[r, arr.clusters[e]] * arr.scores[s, e]
+                        total += weights[r, arr.clusters[e]]
+                per_stratum.append(wins / total)
+            out[r, j] = np.mean(per_stratum)
+    return out
 
-    frame = records([0.9, 0.6, 0.75])
-    arr = stats.score_array(frame)
-    assert arr.scores.shape == (50, 3, 6) and arr.levels == LEVELS and arr.seeds == (0, 1, 2)
-    assert arr.scores[:, 1, :].mean() == pytest.approx(0.6)  # axis 1 is the seed
-    r = stats.seed_aware(frame, seed=7, reps=300)
-    np.random.seed(7)  # rliable 1.2.0 draws from numpy's global generator
-    _, ci = get_interval_estimates({"x": arr.scores}, lambda s: np.array([s.mean()]), task_bootstrap=True, reps=300)
-    assert (r.SR_lo, r.SR_hi) == pytest.approx(tuple(ci["x"].ravel()))
+
+def layout_records(per_seed_sr, layout_sr, config="cfg", encoder="scene", agent="dagger", per_layout=5, seed=0,
+                   split="test"):
+    """v2-like records: every seed plays the same ``per_layout`` episodes on each layout; episode e of
+    layout l succeeds with probability per_seed_sr[s] * layout_sr[l] / mean(layout_sr) (clipped)."""
+    rng = np.random.default_rng(seed)
+    layout_sr = np.asarray(layout_sr, dtype=float)
+    rows = []
+    for s, sr in enumerate(per_seed_sr):
+        for li, lsr in enumerate(layout_sr):
+            p = float(np.clip(sr * lsr / layout_sr.mean(), 0, 1))
+            for k in range(per_layout):
+                ok = int(rng.uniform() < p)
+                rows.append(dict(run_id=f"{config}-s{s}", episode_id=f"t-{li:03d}-{k}", seed=s, layout=1000 + li,
+                                 start_distance=LEVELS[1 + k % 5], heading_error=0.5, success=ok, spl=0.5 * ok,
+                                 collision=1 - ok, time_out=0, steps=100, agent=agent, builder="ground-truth",
+                                 encoder=encoder, budget=1000, standard_budget=1000, protocol_version="2",
+                                 track="state", task="pole", config_hash=config, split=split))
+    return pd.DataFrame(rows)
+
+
+def test_the_two_way_bootstrap_equals_its_plain_reference():
+    v2 = layout_records([0.6, 0.4, 0.7], [0.2, 0.9, 0.5, 0.7, 0.1, 0.6, 0.8, 0.3])
+    arr = stats.score_array(v2)
+    assert arr.by_layout and arr.scores.shape == (3, 40) and arr.n_clusters == 8
+    np.testing.assert_allclose(stats.bootstrap_per_seed_rates(arr, 60, seed=5), reference_replicates(arr, 60, 5))
+    v1 = records([0.9, 0.6], per_bin=6)  # no layouts: each episode its own cluster, strata the distance bins
+    arr = stats.score_array(v1)
+    assert not arr.by_layout and arr.levels == LEVELS and arr.n_clusters == 36
+    np.testing.assert_allclose(stats.bootstrap_per_seed_rates(arr, 40, seed=3), reference_replicates(arr, 40, 3))
+
+
+def test_the_interval_matches_the_known_variance_of_a_crossed_design():
+    """Synthetic data with a known answer: x[s, l] = mu + a_s + b_l + e (one value per seed and layout,
+    a, b, e normal). The variance of the grand mean is var_a / S + var_b / L + var_e / (S L); the
+    two-way bootstrap's spread of SR* estimates it (Owen 2007: within its mild upward bias)."""
+    rng = np.random.default_rng(0)
+    S, L, sd_a, sd_b, sd_e = 30, 60, 0.10, 0.10, 0.02
+    truth = np.sqrt(sd_a**2 / S + sd_b**2 / L + sd_e**2 / (S * L))
+    ratios = []
+    for rep in range(20):
+        x = 0.5 + rng.normal(0, sd_a, (S, 1)) + rng.normal(0, sd_b, (1, L)) + rng.normal(0, sd_e, (S, L))
+        frame = pd.DataFrame([dict(seed=s, episode_id=f"e{l:03d}", layout=l, start_distance=2.0, success=x[s, l])
+                              for s in range(S) for l in range(L)])
+        r = stats.seed_aware(frame, seed=rep, reps=1000)
+        ratios.append(r.replicates.mean(axis=1).std() / truth)
+    assert 0.85 < np.median(ratios) < 1.2
+
+
+def test_layouts_that_differ_widen_the_interval_beyond_the_episode_bootstrap():
+    frame = layout_records([0.6, 0.6, 0.6], np.linspace(0.05, 0.95, 40))
+    by_layout = stats.seed_aware(frame, reps=1000)
+    by_episode = stats.seed_aware(frame.drop(columns="layout"), reps=1000)
+    assert by_layout.basis == "seeds x layouts (40 layouts)"
+    assert (by_layout.SR_hi - by_layout.SR_lo) > 1.2 * (by_episode.SR_hi - by_episode.SR_lo)
+    one = stats.seed_aware(frame[frame["seed"] == 0], reps=300)
+    assert one.one_seed and one.basis == "layouts only (1 seed; 40 layouts)"
+
+
+def test_rows_on_the_same_episodes_share_their_layout_draws():
+    x = stats.score_array(layout_records([0.8, 0.7], np.linspace(0.1, 0.9, 10), config="x", seed=1))
+    y = stats.score_array(layout_records([0.3, 0.2, 0.4], np.linspace(0.1, 0.9, 10), config="y", seed=2))
+    assert stats.cluster_seed(x.clusters, x.strata) == stats.cluster_seed(y.clusters, y.strata)
+
+
+def test_the_vectorised_iqm_and_improvement_are_rliables():
+    from rliable import metrics
+
+    reps = np.random.default_rng(0).uniform(size=(50, 5))
+    other = np.random.default_rng(1).uniform(size=(50, 3)).round(1)
+    np.testing.assert_allclose(stats._iqm_rows(reps), [metrics.aggregate_iqm(r[:, None]) for r in reps])
+    np.testing.assert_allclose(stats._improvement_rows(reps.round(1), other),
+                               [metrics.probability_of_improvement(a[:, None], b[:, None])
+                                for a, b in zip(reps.round(1), other)])
 
 
 def test_the_bootstrap_is_seeded_and_leaves_numpys_global_generator_alone():
@@ -123,7 +209,7 @@ def test_partial_seeds_use_the_episodes_every_seed_played():
     half = half[half["episode_id"] < "pole-0150"]  # bins 1.0, 1.5, 2.0 only
     r = stats.seed_aware(pd.concat([full, half]), reps=300)
     assert "on the 150 episodes every seed played (150 records left out)" in r.basis
-    assert stats.score_array(pd.concat([full, half])).scores.shape == (50, 2, 3)
+    assert stats.score_array(pd.concat([full, half])).scores.shape == (2, 150)
 
 
 def test_none_reference_is_builder_independent_and_per_split():

@@ -27,4 +27,4 @@ def register_agent(name: str, **kwargs):
     return AGENTS.register(name, **kwargs)
 
 
-from sgbench.agents import dagger, greedy, oracle, prior_goal, random_agent, sac_cirl  # noqa: E402,F401  (registers the built-ins)
+from sgbench.agents import dagger, greedy, oracle, prior_goal, random_agent, reference, sac_cirl  # noqa: E402,F401  (registers the built-ins)
