@@ -342,18 +342,25 @@ def _cmd_validity(args) -> int:
     from sgbench.validity import measure_validity, write_validity
 
     tasks = TASKS.names() if args.task == "all" else [args.task]
-    rows = []
+    splits = ["val", "test"] if args.split == "both" else [args.split]
+    summaries, family = [], []
     for task in tasks:
-        row = measure_validity(task, split=args.split, records=args.records, workers=args.workers,
-                               progress=not args.quiet)
-        rows.append(row)
-        blocked = "" if row["blocked"] != row["blocked"] else f", blocked by chairs {100 * row['blocked']:.1f}%"
-        print(f"{row['task']} ({row['split']}, {row['episodes']} episodes on {row['layouts']} layouts): ambiguous "
-              f"{100 * row['ambiguous']:.1f}%{blocked}; oracle SR {100 * row['oracle_SR']:.1f}%, graph-free floor "
-              f"(prior-goal) {100 * row['floor_SR']:.1f}% [{100 * row['floor_lo']:.1f}, {100 * row['floor_hi']:.1f}]"
-              f": {'valid' if row['valid'] else 'NOT VALID'}")
+        for split in splits:
+            summary, agents = measure_validity(task, split=split, records=args.records,
+                                               workers=args.workers, progress=not args.quiet)
+            summaries.append(summary)
+            family += agents
+            blocked = "" if summary["blocked"] != summary["blocked"] else f", blocked {100 * summary['blocked']:.1f}%"
+            print(f"{summary['task']} ({split}, {summary['scored']} scored of {summary['episodes']} episodes on "
+                  f"{summary['layouts']} layouts): ambiguous {100 * summary['ambiguous']:.1f}%{blocked}")
+            for a in agents:
+                mark = "  <- floor" if a["floor"] else ""
+                print(f"  {a['agent']:<16} {a['options'] or '-':<14} SR {100 * a['SR']:5.1f}% "
+                      f"[{100 * a['lo']:.1f}, {100 * a['hi']:.1f}]{mark}")
+            print(f"  floor {100 * summary['floor_SR']:.1f}% ({summary['floor_agent']}): "
+                  f"{'valid' if summary['valid'] else 'NOT VALID'}")
     if args.out:
-        for path in write_validity(rows, args.out):
+        for path in write_validity(summaries, family, args.out):
             print(f"wrote {path}")
     return 0
 
@@ -379,7 +386,8 @@ def _eval_config(args):
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
         backend=args.backend, video=args.video, retrain=args.retrain, hyper=parse_options(args.hyper),
         protocol=args.protocol, split=args.split, train_builder=args.train_builder,
-        train_builder_options=parse_options(args.train_builder_opt))
+        train_builder_options=parse_options(args.train_builder_opt),
+        fresh_layouts=getattr(args, "fresh_layouts", 0), fresh_seed=getattr(args, "fresh_seed", 0))
 
 
 def _cmd_evaluate(args) -> int:
@@ -498,10 +506,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", default=None, choices=["val", "test"], help="(protocol 2) one split (default: both)")
     p.set_defaults(func=_cmd_episodes)
 
-    p = sub.add_parser("validity", help="(protocol 2) measure whether a task's test set needs the graph")
-    p.add_argument("--task", default="all", help="a task or 'all'")
-    p.add_argument("--split", default="test", choices=["val", "test"])
-    p.add_argument("--records", default="runs/validity", help="where the oracle's and prior-goal's records go")
+    p = sub.add_parser("validity", help="(protocol 2) the reference family and the floor per task and split")
+    p.add_argument("--task", default="all", help="a task or 'all' (default: all)")
+    p.add_argument("--split", default="both", choices=["val", "test", "both"], help="which sets (default: both)")
+    p.add_argument("--records", default="runs/validity",
+                   help="where the reference agents' records go, <records>/<agent>/ (default: runs/validity)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default="out/validity",
                    help="folder for validity.csv/.md ('' to skip; the committed table: --out leaderboard)")
@@ -544,6 +553,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="1: the paper's fixed scenes; 2: layouts that vary, trained on train layouts (tasks/v2/)")
     p.add_argument("--split", default=None,
                    help="(protocol 2) val: for choosing settings; test (default): for reporting, never for choosing")
+    p.add_argument("--fresh-layouts", type=int, default=0, metavar="K",
+                   help="(protocol 2) play K new layouts of the split's id range, outside its frozen set, instead of "
+                        "the frozen set; records carry split '<split>-fresh<K>-seed<S>' and never join a frozen "
+                        "board (default: 0, the frozen set)")
+    p.add_argument("--fresh-seed", type=int, default=0, metavar="S",
+                   help="which fresh layouts (with --fresh-layouts; default: 0)")
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
     p.set_defaults(func=_cmd_evaluate)

@@ -63,6 +63,11 @@ class EvalConfig:
     Records name it in the run's agent options where it differs (``dagger (train_builder="ground-truth")``)."""
     train_builder_options: dict = field(default_factory=dict)
     """Its options (with ``train_builder``)."""
+    fresh_layouts: int = 0
+    """Protocol 2: play ``fresh_layouts`` new layouts of ``split``'s id range, outside its frozen set
+    (:func:`sgbench.protocol.fresh_episode_set`), instead of the frozen set; 0: the frozen set."""
+    fresh_seed: int = 0
+    """Which fresh layouts (with ``fresh_layouts``): the same seed, the same layouts and episodes."""
 
     @property
     def protocol_version(self) -> str:
@@ -76,6 +81,26 @@ class EvalConfig:
         from sgbench.protocol import check_split
 
         return check_split(self.protocol_version, self.split)
+
+    @property
+    def record_split(self) -> str | None:
+        """The split the records carry: ``eval_split``, or the fresh set's label (``test-fresh20-seed0``)."""
+        from sgbench.protocol import fresh_split_label
+
+        if not self.fresh_layouts:
+            return self.eval_split
+        return fresh_split_label(self.eval_split, self.fresh_layouts, self.fresh_seed)
+
+    def episode_set(self):
+        """The episodes this evaluation plays: the frozen set of its task and split, or its fresh set."""
+        from sgbench.protocol import fresh_episode_set
+        from sgbench.sim.tasks import get_task_spec
+
+        spec = get_task_spec(self.task, self.protocol)
+        if self.fresh_layouts:
+            return fresh_episode_set(spec.name, self.fresh_layouts, self.fresh_seed, self.eval_split)
+        return load_episode_set(self.task if str(self.task).endswith(".toml") else spec.name,
+                                protocol=self.protocol_version, split=self.eval_split)
 
 
 def code_version() -> str:
@@ -110,6 +135,12 @@ def check_config(config: EvalConfig):
 
     _check_task_name(config.task, get_task_spec(config.task, config.protocol))
     check_split(config.protocol_version, config.split)  # a split the protocol lacks fails before anything is written
+    if config.fresh_layouts:
+        if config.protocol_version != "2":
+            raise ValueError(f"--fresh-layouts: task {config.task!r} has one fixed scene (protocol 1), so there are "
+                             f"no fresh layouts; use --protocol 2")
+        if isinstance(config.fresh_layouts, bool) or not isinstance(config.fresh_layouts, int) or config.fresh_layouts < 1:
+            raise ValueError(f"--fresh-layouts must be a whole number of at least 1, got {config.fresh_layouts!r}")
     if config.episodes is not None and (isinstance(config.episodes, bool) or not isinstance(config.episodes, int)
                                         or config.episodes < 1):
         raise ValueError(f"--episodes must be a whole number of at least 1, got {config.episodes!r}; leave it out "
@@ -261,7 +292,7 @@ def run_info(config: EvalConfig, seed: int, episode_set_hash: str, task_spec_has
         budget=budget, standard_budget=std, checkpoint=checkpoint, code_version=code_version(),
         checkpoint_sha256=None if checkpoint is None else checkpoint_sha256(checkpoint),
         plugins=run_plugins(config, uses_graph), set_size=int(set_size),
-        protocol_version=config.protocol_version, split=config.eval_split)
+        protocol_version=config.protocol_version, split=config.record_split)
 
 
 # ---------------------------------------------------------------------------- episodes
@@ -479,8 +510,7 @@ def evaluate(config: EvalConfig, progress: bool = True, log: Callable[[str], Non
     agent_cls = check_config(config)
     spec = get_task_spec(config.task, config.protocol)
     version = config.protocol_version
-    episode_set = load_episode_set(config.task if str(config.task).endswith(".toml") else spec.name,
-                                   protocol=version, split=config.eval_split)
+    episode_set = config.episode_set()
     episodes = list(representative_subset(episode_set.episodes, config.episodes) if config.episodes is not None
                     else episode_set.episodes)
     out = Path(config.out)

@@ -193,8 +193,7 @@ def generate_episode_set(task: str, seed: int | None = None, levels=DISTANCE_LEV
 
 
 def _generate_v2(task: str, seed: int | None, levels, split: str) -> EpisodeSet:
-    from sgbench.planning.grid import planner_for
-    from sgbench.sim.layouts import LAYOUT_SPLITS, make_layout
+    from sgbench.sim.layouts import LAYOUT_SPLITS
 
     spec: TaskSpec = get_task_spec(task, 2)
     if not spec.has_layouts:
@@ -202,6 +201,15 @@ def _generate_v2(task: str, seed: int | None, levels, split: str) -> EpisodeSet:
     seed = GENERATOR_SEEDS_V2.get(spec.name, 0) if seed is None else seed
     first = LAYOUT_SPLITS[split][0]
     layouts = [first + j for j in range(V2_LAYOUTS[split])]
+    episodes = _v2_episodes(spec, layouts, seed, levels, f"{spec.name}-{split}")
+    return EpisodeSet(spec.name, PROTOCOL_V2, spec.content_hash, seed, tuple(levels), episodes, split)
+
+
+def _v2_episodes(spec: TaskSpec, layouts: list[int], seed: int, levels, prefix: str) -> tuple[Episode, ...]:
+    """One episode per distance level on each layout (the frozen sets' recipe; ids ``<prefix>-NNNN``)."""
+    from sgbench.planning.grid import planner_for
+    from sgbench.sim.layouts import make_layout
+
     order = np.random.default_rng(seed)
     episodes = []
     for i, level in enumerate(levels):
@@ -210,7 +218,7 @@ def _generate_v2(task: str, seed: int | None, levels, split: str) -> EpisodeSet:
             layout = make_layout(spec, layout_id)
             target_index = (j + i) % len(layout.targets)
             chair_config = 0 if layout.chair_configs else None
-            eid = f"{spec.name}-{split}-{len(episodes):04d}"
+            eid = f"{prefix}-{len(episodes):04d}"
             rng = np.random.RandomState(episode_seed(f"{spec.name}/{eid}/{seed}"))
             phi = float((strata[j] + rng.uniform()) / len(layouts) * math.pi)
             plan = layout.floor_plan(chair_config)
@@ -230,7 +238,38 @@ def _generate_v2(task: str, seed: int | None, levels, split: str) -> EpisodeSet:
                                     f"from target {target_index}")
             episodes.append(Episode(eid, episode_seed(eid), target_index, chair_config, float(level), phi,
                                     (round(start.x, 6), round(start.y, 6), round(start.yaw, 6)), layout_id))
-    return EpisodeSet(spec.name, PROTOCOL_V2, spec.content_hash, seed, tuple(levels), tuple(episodes), split)
+    return tuple(episodes)
+
+
+def fresh_split_label(split: str, k: int, seed: int) -> str:
+    """The split its records carry for ``k`` fresh layouts of ``split``'s range drawn with ``seed``:
+    e.g. ``test-fresh20-seed0``; never ``val`` or ``test``, so they never land on a frozen board."""
+    return f"{split}-fresh{int(k)}-seed{int(seed)}"
+
+
+def fresh_episode_set(task: str, k: int, seed: int = 0, split: str = "test", levels=DISTANCE_LEVELS) -> EpisodeSet:
+    """An episode set on ``k`` layouts drawn (with ``seed``) from ``split``'s id range but outside its
+    frozen set, made as the frozen sets are (one episode per distance level on each). Seeded: the
+    same (task, k, seed, split) always gives the same episodes. Its ``split`` is
+    :func:`fresh_split_label`'s."""
+    from sgbench.sim.layouts import LAYOUT_SPLITS
+
+    spec: TaskSpec = get_task_spec(task, 2)
+    if not spec.has_layouts:
+        raise ProtocolError(f"task {spec.name!r} has one fixed scene (protocol 1): there are no fresh layouts; "
+                            f"fresh layouts are protocol 2's (--protocol 2)")
+    split = check_split(PROTOCOL_V2, split)
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ProtocolError(f"--fresh-layouts must be a whole number of at least 1, got {k!r}")
+    start, stop = LAYOUT_SPLITS[split]
+    pool = stop - (start + V2_LAYOUTS[split])
+    if k > pool:
+        raise ProtocolError(f"--fresh-layouts {k}: the {split} range holds {pool} layouts outside its frozen set")
+    rng = np.random.default_rng([GENERATOR_SEEDS_V2.get(spec.name, 0), int(seed), 1])
+    layouts = sorted(int(v) for v in start + V2_LAYOUTS[split] + rng.choice(pool, size=k, replace=False))
+    label = fresh_split_label(split, k, seed)
+    episodes = _v2_episodes(spec, layouts, int(rng.integers(2**31 - 1)), levels, f"{spec.name}-{label}")
+    return EpisodeSet(spec.name, PROTOCOL_V2, spec.content_hash, int(seed), tuple(levels), episodes, label)
 
 
 def episode_set_path(task: str, protocol: str = PROTOCOL_VERSION, split: str | None = None) -> Path:

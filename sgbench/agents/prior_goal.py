@@ -49,14 +49,16 @@ def _prior(spec, n_layouts: int) -> dict[str, tuple[float, float, float]]:
     return out
 
 
-def goal_prior(spec, n_layouts: int = PRIOR_LAYOUTS) -> dict[str, tuple[float, float, float]]:
-    """Per command of a v2 task: the most likely goal over its first ``n_layouts`` train layouts.
+def goal_prior(spec, n_layouts: int | None = None) -> dict[str, tuple[float, float, float]]:
+    """Per command of a v2 task: the most likely goal over its first ``n_layouts`` train layouts
+    (default :data:`PRIOR_LAYOUTS`).
 
     :returns: command -> (x, y, share): the point (map frame, m; a 0.1 m grid) within
         ``success_distance`` of the most train goals of that command, and that share.
     """
     if not spec.has_layouts:
         raise ValueError(f"task {spec.name!r} has one fixed scene (protocol v1): no layouts to count a prior over")
+    n_layouts = PRIOR_LAYOUTS if n_layouts is None else n_layouts
     key = (spec.content_hash, int(n_layouts))
     if key not in _PRIORS:
         _PRIORS[key] = _prior(spec, int(n_layouts))

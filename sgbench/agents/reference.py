@@ -18,8 +18,9 @@ an agent that never knows where the goal is can still win by sweeping: these age
   command, :func:`search_points` picks, over the first ``n_layouts`` train layouts, the
   standing points (a 0.1 m grid) that are free of the layout's furniture and within the
   success distance (less 0.15 m) of the most train goals of that command, greedily (each
-  next point covers the most goals the earlier ones missed). The agent drives straight to
-  each point in turn and turns a full turn there.
+  next point covers the most goals the earlier ones missed). The agent drives to each point
+  in turn, around where things usually stand in train layouts (:func:`occupancy_prior`,
+  :func:`prior_path`; ``avoid=False``: straight), and turns a full turn there.
 
 Their few settings (``leg``; ``points`` and ``speed``) were chosen on val episodes only.
 """
@@ -43,6 +44,8 @@ REACH_MARGIN = 0.15
 """A standing point covers a goal within ``success_distance - REACH_MARGIN`` metres of it."""
 FREE_MARGIN = 0.05
 """A standing point is free when the robot's footprint plus this (m) touches nothing."""
+MAX_POINTS = 6
+"""The most standing points :func:`search_points` learns per command."""
 
 
 class _Manoeuvres:
@@ -141,19 +144,28 @@ class SweepAgent(_ReferenceAgent):
 _SEARCH_POINTS: dict[tuple, dict] = {}
 
 
-def _learn_search_points(spec, n_layouts: int, points: int) -> dict[str, list[tuple[float, float, float]]]:
-    from sgbench.sim.layouts import LAYOUT_SPLITS, make_layout
-
+def _grid(spec) -> tuple[np.ndarray, tuple[int, int]]:
+    """Cell centres (N, 2) of the room's 0.1 m grid (x major) and the grid's shape."""
     w, d = spec.room.size
     xs, ys = np.meshgrid(np.arange(SEARCH_GRID / 2, w, SEARCH_GRID), np.arange(SEARCH_GRID / 2, d, SEARCH_GRID),
                          indexing="ij")
-    cells = np.stack([xs.ravel(), ys.ravel()], -1)
+    return np.stack([xs.ravel(), ys.ravel()], -1), xs.shape
+
+
+def _learn(spec, n_layouts: int, points: int) -> tuple[dict[str, list[tuple[float, float, float]]], np.ndarray]:
+    """(:func:`search_points`' points, the occupancy prior per cell: the share of train layouts in which
+    the robot's footprint there touches something)."""
+    from sgbench.sim.layouts import LAYOUT_SPLITS, make_layout
+
+    cells, _ = _grid(spec)
     reach = spec.episode.success_distance - REACH_MARGIN
     covers: dict[str, list[np.ndarray]] = {}  # command -> per (layout, target): the cells that cover it
+    occupied = np.zeros(len(cells))
     first = LAYOUT_SPLITS["train"][0]
     for k in range(n_layouts):
         layout = make_layout(spec, first + k)
         free = layout.floor_plan(0 if layout.chair_configs else None).is_free(cells, ROBOT_RADIUS + FREE_MARGIN)
+        occupied += ~free
         for target in layout.targets:
             near = np.linalg.norm(cells - np.asarray(target.position[:2]), axis=-1) <= reach
             covers.setdefault(target.command, []).append(free & near)
@@ -170,10 +182,10 @@ def _learn_search_points(spec, n_layouts: int, points: int) -> dict[str, list[tu
             chosen.append((float(cells[best, 0]), float(cells[best, 1]), float(counts[best] / len(hits))))
             left &= ~hits[:, best]
         out[command] = chosen
-    return out
+    return out, occupied / n_layouts
 
 
-def search_points(spec, n_layouts: int = SEARCH_LAYOUTS, points: int = 3) -> dict[str, list[tuple[float, float, float]]]:
+def search_points(spec, n_layouts: int = SEARCH_LAYOUTS, points: int = 2) -> dict[str, list[tuple[float, float, float]]]:
     """Per command of a protocol-v2 task, up to ``points`` standing points learned from its first
     ``n_layouts`` train layouts (see the module docstring).
 
@@ -182,30 +194,95 @@ def search_points(spec, n_layouts: int = SEARCH_LAYOUTS, points: int = 3) -> dic
     """
     if not spec.has_layouts:
         raise ValueError(f"task {spec.name!r} has one fixed scene (protocol v1): no train layouts to learn from")
-    key = (spec.content_hash, int(n_layouts), int(points))
+    if points > MAX_POINTS:
+        raise ValueError(f"prior-search: at most {MAX_POINTS} points, got {points}")
+    return {command: found[:points] for command, found in _learned(spec, n_layouts)[0].items()}
+
+
+def occupancy_prior(spec, n_layouts: int = SEARCH_LAYOUTS) -> np.ndarray:
+    """Per cell of the room's 0.1 m grid (x major), the share of its first ``n_layouts`` train layouts in
+    which the robot's footprint there touches furniture, an obstacle, a chair or a wall: what a
+    graph-free agent can know of where things usually stand."""
+    return _learned(spec, n_layouts)[1]
+
+
+def _learned(spec, n_layouts: int):
+    if not spec.has_layouts:
+        raise ValueError(f"task {spec.name!r} has one fixed scene (protocol v1): no train layouts to learn from")
+    key = (spec.content_hash, int(n_layouts))
     if key not in _SEARCH_POINTS:
-        _SEARCH_POINTS[key] = _learn_search_points(spec, int(n_layouts), int(points))
+        _SEARCH_POINTS[key] = _learn(spec, int(n_layouts), MAX_POINTS)
     return _SEARCH_POINTS[key]
+
+
+def prior_path(spec, occupancy: np.ndarray, start, goal, blocked: float = 0.5) -> list[tuple[float, float]]:
+    """Waypoints (map frame, m) from ``start`` to ``goal`` on the room's 0.1 m grid, avoiding where things
+    usually stand: Dijkstra over 8-connected cells, each step costing its length times
+    ``1 + 10 p / (1 - p)`` for the occupancy prior ``p`` of the cell entered, cells with ``p > blocked``
+    left out (but for the start's and the goal's); the straight segment where no path exists."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    cells, (nx, ny) = _grid(spec)
+    index = lambda xy: int(np.clip(round(xy[0] / SEARCH_GRID - 0.5), 0, nx - 1) * ny  # noqa: E731
+                           + np.clip(round(xy[1] / SEARCH_GRID - 0.5), 0, ny - 1))
+    a, b = index(start), index(goal)
+    p = np.clip(occupancy, 0.0, 0.99)
+    open_ = p <= blocked
+    open_[[a, b]] = True
+    ix, iy = np.divmod(np.arange(nx * ny), ny)
+    rows, cols, weights = [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        ok = (ix + dx >= 0) & (ix + dx < nx) & (iy + dy >= 0) & (iy + dy < ny)
+        u = np.flatnonzero(ok)
+        v = (ix[u] + dx) * ny + iy[u] + dy
+        keep = open_[u] & open_[v]
+        u, v = u[keep], v[keep]
+        length = SEARCH_GRID * np.hypot(dx, dy)
+        rows += [u, v]
+        cols += [v, u]
+        weights += [length * (1 + 10 * p[v] / (1 - p[v])), length * (1 + 10 * p[u] / (1 - p[u]))]
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(nx * ny, nx * ny)).tocsr()
+    _, previous = dijkstra(graph, indices=a, return_predecessors=True)
+    if previous[b] < 0 and a != b:
+        return [tuple(goal)]
+    path, at = [], b
+    while at != a and at >= 0:
+        path.append(at)
+        at = previous[at]
+    waypoints = [tuple(cells[i]) for i in reversed(path)][2::3]  # every 0.3 m
+    return waypoints + [tuple(goal)]
 
 
 @register_agent("prior-search", description="graph-free reference (v2): visits the command's likely goals learned "
                                             "from train layouts, a full turn at each")
 class PriorSearchAgent(_ReferenceAgent):
-    """Drives straight to each of the command's :func:`search_points` in turn (no map: it may drive
-    into things) and turns a full turn at each; protocol-v2 tasks only.
+    """Drives to each of the command's :func:`search_points` in turn, around where things usually
+    stand in train layouts (it has no map of this one: it may still drive into things), and turns
+    a full turn at each; protocol-v2 tasks only.
 
     :param points: how many standing points to visit.
     :param speed: forward speed between points, m/s.
-    :param n_layouts: train layouts the points are learned from.
+    :param n_layouts: train layouts the points and the occupancy prior are learned from.
+    :param avoid: plan around the occupancy prior (else drive straight).
     """
 
-    def __init__(self, env, seed: int = 0, points: int = 3, speed: float = 0.6, n_layouts: int = SEARCH_LAYOUTS):
+    def __init__(self, env, seed: int = 0, points: int = 2, speed: float = 0.6, n_layouts: int = SEARCH_LAYOUTS,
+                 avoid: bool = True):
         super().__init__(env, seed=seed, speed=speed)
-        if points < 1 or n_layouts < 1:
-            raise ValueError(f"prior-search: points and n_layouts must be >= 1, got {points}, {n_layouts}")
-        self.points, self.n_layouts = int(points), int(n_layouts)
+        if not 1 <= points <= MAX_POINTS or n_layouts < 1:
+            raise ValueError(f"prior-search: points must be 1 to {MAX_POINTS} and n_layouts >= 1, got {points}, "
+                             f"{n_layouts}")
+        self.points, self.n_layouts, self.avoid = int(points), int(n_layouts), bool(avoid)
 
     def plan(self, pose, info):
         task = self.env.unwrapped.spec_task
         found = search_points(task, self.n_layouts, self.points).get(info["command"], [])
-        return [move for x, y, _ in found for move in (("goto", (x, y)), ("turn", FULL_TURN))]
+        occupancy = occupancy_prior(task, self.n_layouts) if self.avoid else None
+        moves, at = [], (float(pose[0]), float(pose[1]))
+        for x, y, _ in found:
+            legs = prior_path(task, occupancy, at, (x, y)) if self.avoid else [(x, y)]
+            moves += [("goto", xy) for xy in legs] + [("turn", FULL_TURN)]
+            at = (x, y)
+        return moves
