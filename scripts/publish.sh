@@ -14,7 +14,8 @@
 # SHIP_SEEDS (default "1 2"): the issue caps all shipped checkpoints at 40 MB, and two seeds of every
 # v2 ground-truth row of both agents fit beside v1's `dagger` `scene` ones (README, "Shipped checkpoints").
 # A run published before its checkpoint shipped gets it shipped on the next publish; a published
-# run's records keep their bytes.
+# run's records keep their bytes. Records made from uncommitted code (code_version "...dirty") are
+# refused: commit, then evaluate again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/lib/records.sh
@@ -32,6 +33,11 @@ BOARD=${BOARD:-leaderboard/v$PROTOCOL}
 mkdir -p "$DEST"
 for db in "$GRID"/*/*/records.sqlite ${REFERENCE:+"$REFERENCE"/*/records.sqlite}; do
   [ -f "$db" ] && complete "$db" || continue
+  if [ "$(sql "$db" "SELECT COUNT(*) FROM runs WHERE code_version LIKE '%.dirty'")" != 0 ] && [ "${ALLOW_DIRTY:-0}" != 1 ]; then
+    echo "scripts/publish.sh: $db was recorded from uncommitted code (code_version ends in .dirty): not published;" \
+         "commit the code and evaluate again (ALLOW_DIRTY=1 publishes it, marked on the board)" >&2
+    continue
+  fi
   name=${db%/records.sqlite}
   if [ -n "$REFERENCE" ] && [ "${name#"$REFERENCE/"}" != "$name" ]; then name=reference/${name#"$REFERENCE/"}
   else

@@ -144,8 +144,14 @@ def _row(g: pd.DataFrame) -> dict:
     row.update(SR=k / n, SR_lo=lo, SR_hi=hi, SR_seed_std=per_seed.std(ddof=1) if len(per_seed) > 1 else float("nan"),
                SPL=g["spl"].mean(), collisions=g["collision"].mean(), time_outs=g["time_out"].mean(),
                seeds=int(g["seed"].nunique()), episodes=n, budget=budget, standard_budget=std,
-               nonstandard_budget=budget != std, **_coverage(g))
+               nonstandard_budget=budget != std, uncommitted=_uncommitted(g), **_coverage(g))
     return row
+
+
+def _uncommitted(g: pd.DataFrame) -> bool:
+    """Whether some record of the row was made by code with uncommitted changes (``code_version`` ends
+    in ``.dirty``): marked ◊ on the boards, since no commit holds the code that made it."""
+    return "code_version" in g and bool(g["code_version"].astype(str).str.endswith(".dirty").any())
 
 
 def _coverage(g: pd.DataFrame) -> dict:
@@ -277,7 +283,8 @@ def markdown_table(table: pd.DataFrame) -> str:
     for _, r in table.iterrows():
         budget = f"{r['budget']:,}" + (" †" if r["nonstandard_budget"] else "")
         lines.append("| " + " | ".join([
-            r["agent"], r["builder"], r["encoder"], *([r["split"]] if "split" in table else []),
+            r["agent"] + (" ◊" if r.get("uncommitted", False) else ""), r["builder"], r["encoder"],
+            *([r["split"]] if "split" in table else []),
             _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
             f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", *_seed_aware_cells(r), str(r.get("vs_floor", "")),
             _fmt(r["SR_seed_std"]),
@@ -402,7 +409,8 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
              "the 95% interval is Wilson's, pooled over the seeds' episodes; 'seed std' is the spread of SR "
              "over training seeds; † marks a training budget other than the task's standard one; 'episodes' is per seed, "
              "and ‡ marks a partial episode set (`--episodes K`), listed after the full-set rows and not ranked "
-             "with them.\n")
+             "with them; ◊ marks a row some of whose records were made by code with uncommitted changes (its "
+             "`code_version` ends in `.dirty`): re-evaluate its checkpoint from a commit to reproduce it.\n")
     intro += f"\n{STATS_EXPLANATION}\n"
     readme = out / "README.md"
     # hand-written parts of a board: CLAIMS.md opens it (what the results say), NOTES.md closes it

@@ -74,3 +74,24 @@ def test_a_compressed_records_file_reads_as_its_database_and_a_spoilt_one_is_ref
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "records.sqlite.gz" in err[0] and "leave it out" in err[0]
     assert not (tmp_path / "board").exists()
+
+
+def test_a_shipped_checkpoint_reproduces_its_committed_records_outcomes(tmp_path):
+    """'Reproduces' means outcomes: the shipped checkpoint of a published v2 row, evaluated again,
+    gives each episode the success, collision and time-out its committed record holds (the
+    trajectories may differ by a step or two: physics on another machine is not bit-identical)."""
+    from sgbench.evaluate import EvalConfig, evaluate
+    from sgbench.leaderboard import load_records
+
+    root = Path(__file__).resolve().parents[1]
+    run = "pole/dagger-ground-truth-target-seed1"
+    committed = load_records([root / "leaderboard" / "v2" / "records" / run])
+    committed = committed[committed["split"] == "test"].set_index("episode_id")
+    checkpoint = committed["checkpoint"].iloc[0]
+    assert checkpoint.startswith("baselines/checkpoints/") and (root / checkpoint).exists()
+    again = evaluate(EvalConfig(task="pole", agent="dagger", encoder="target", protocol=2, split="test",
+                                checkpoint=str(root / checkpoint), episodes=6, out=str(tmp_path / "again")),
+                     progress=False).set_index("episode_id")
+    assert len(again) == 6
+    for column in ("success", "collision", "time_out"):
+        assert (again[column].astype(bool) == committed.loc[again.index, column].astype(bool)).all(), column

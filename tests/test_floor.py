@@ -151,3 +151,25 @@ def test_v2_boards_count_scored_episodes_and_show_the_verdict():
     assert table.loc["s", "SR"] == 0.0 and table.loc["g", "SR"] == pytest.approx(0.75)  # the 1.0 m wins do not count
     assert table.loc["g", "vs_floor"] == "above" and table.loc["g", "floor"] == "spin / - / -"
     assert "| vs floor |" in markdown_table(table.reset_index())
+
+
+def test_validity_lists_the_reference_family_and_takes_the_floor_as_their_best(tmp_path, monkeypatch):
+    from sgbench.agents import prior_goal
+    from sgbench.validity import measure_validity, write_validity
+
+    monkeypatch.setattr(prior_goal, "PRIOR_LAYOUTS", 3)  # a cheap prior: which rows appear, not their SR
+    settings = {"sweep": {"leg": 0.5}, "prior-search": {"points": 2, "n_layouts": 3}}
+    summary, family = measure_validity("pole", split="val", records=tmp_path / "records", workers=1, progress=False,
+                                       settings=settings, episodes=6)
+    names = [a["agent"] for a in family]
+    assert names[:5] == ["spin", "sweep", "prior-search", "prior-goal", "oracle"]
+    assert "dagger none" in names and "sac-cirl none" in names  # the learned none rows of the committed records
+    spin = family[0]
+    assert spin["SR"] == 0.0 and spin["seeds"] == 1  # only the scored episodes count
+    floor = [a for a in family if a["floor"]]
+    assert len(floor) == 1 and floor[0]["agent"] != "oracle"
+    assert floor[0]["SR"] == max(a["SR"] for a in family if a["agent"] != "oracle") == summary["floor_SR"]
+    assert summary["scored"] == 5 and summary["episodes"] == 6
+    md, = [p for p in write_validity([summary], family, tmp_path / "out") if p.suffix == ".md"]
+    text = md.read_text()
+    assert f"**{floor[0]['agent']}** (floor)" in text and "| pole | val | 5 (6) |" in text
