@@ -22,6 +22,12 @@ import gymnasium as gym
 import numpy as np
 
 ACTION_MAPS = ("paper", "stop-zone")
+ACTION_MAP_SOURCES = {
+    "paper": "the authors' code (the paper names linear and angular velocity, not the map)",
+    "stop-zone": "ours, a deviation from the paper and the authors' code: a dead zone on forward speed, "
+                 "so that turning in place does not need a saturated a0 = -1",
+}
+"""Where each action map comes from: every map other than ``"paper"`` is a named, listed deviation."""
 STOP_U0 = -0.5
 """The agent's u0 for an executed standstill under ``"stop-zone"``."""
 

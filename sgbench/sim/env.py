@@ -85,8 +85,14 @@ class SceneGraphNavEnv(BaseEnv):
     agent: DiffDriveBase
 
     def __init__(self, *args, task: str = "pole", camera_size: int | list[int] = 64, camera_fov: float = 1.2,
-                 robot_uids: str = DiffDriveBase.uid, protocol: int = 1, split: str = "train", **kwargs):
+                 robot_uids: str = DiffDriveBase.uid, protocol: int = 1, split: str = "train",
+                 contact_grace_physics_steps: int = 0, **kwargs):
         self.task_spec: TaskSpec = get_task_spec(task, protocol)
+        if int(contact_grace_physics_steps) < 0:
+            raise ValueError(f"contact_grace_physics_steps must be >= 0, got {contact_grace_physics_steps}")
+        self.contact_grace_physics_steps = int(contact_grace_physics_steps)
+        """Training only (the authors' code: 8): a control step that ends within the episode's first
+        this many physics steps does not check contacts. The protocol's evaluation keeps 0."""
         """The task: v1's fixed scene, or a v2 task's description of what varies."""
         self.split = check_split(split)
         self.scene_spec: TaskSpec = self.task_spec
@@ -257,7 +263,9 @@ class SceneGraphNavEnv(BaseEnv):
         self.distance_error, self.angle_error = rules.errors(*self.pose, self._target_xy)
 
     def _after_control_step(self):
-        self.collided = self.collided or self._robot_in_contact()
+        # contacts are read once a control step, after its physics steps (_elapsed_steps counts the earlier ones)
+        if (int(self._elapsed_steps[0]) + 1) * self._sim_steps_per_control > self.contact_grace_physics_steps:
+            self.collided = self.collided or self._robot_in_contact()
         self._refresh_state()
 
     def get_state_dict(self):

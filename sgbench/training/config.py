@@ -11,6 +11,7 @@ before any file is written.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -79,6 +80,27 @@ HYPER_ADDED = {"bc_q_filter": True, "demo_starts": "level", "action_map": "paper
                "distill_learning_rate": 1e-3, "distill_fresh": False, "actor_net_arch": [],
                "distill_net_arch": [], "distill_standardize": False, "distill_whiten": False, "graph_frame": "robot"}
 """``[hyper]`` keys added after checkpoints were shipped, with the value those checkpoints were trained under."""
+CURRICULUM_FIXES = {"curriculum_start": "ours", "curriculum_steps": "ours", "curriculum_rule": "phi-then-r",
+                    "easier_replays": 0, "contact_grace": 0}
+"""``[hyper]`` keys of the authors' code's curriculum details and the rule's literal reading (issue
+29's ablation), each at the value that trains as before it existed; any agent takes them:
+
+- ``curriculum_start``: ``"ours"`` (the ``[curriculum]`` table's ``r_start``) or ``"authors"``
+  (R = 1.2 m + the radius term: ``r_start`` = 1.2 m, the R steps re-spaced to end at ``r_max`` in
+  as many steps as before, 0.45 m for the standard's four);
+- ``curriculum_steps``: ``"ours"`` or ``"authors"`` (R by 4/60 m, phi by pi/6: the authors'
+  code's finer steps);
+- ``curriculum_rule``: ``"phi-then-r"`` or ``"literal"`` (:data:`sgbench.curriculum.RULES`);
+- ``easier_replays``: every N-th reset replays an easier task (0: off; the authors' code: 5);
+- ``contact_grace``: contacts in the first N physics steps of an episode are not collisions
+  (0: none; the authors' code: 8, two control steps)."""
+HYPER_ADDED.update(CURRICULUM_FIXES)
+AUTHORS_R_START = 1.2
+"""The authors' code's base start distance (m), added to a radius term that starts at 0."""
+AUTHORS_R_STEP = 4.0 / 60.0
+"""The authors' code's radius step (m)."""
+AUTHORS_PHI_STEP_DEG = 30.0
+"""The authors' code's heading step (pi/6), degrees."""
 
 
 @dataclass
@@ -188,7 +210,7 @@ def resolve_hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
     imitation share applied) and its curriculum configuration; a ValueError naming the
     first bad value."""
     base = load_baseline(settings.agent)
-    hyper = dict(base["hyper"])
+    hyper = dict(CURRICULUM_FIXES, **base["hyper"])
     unknown = set(settings.hyper) - set(hyper)
     if unknown:
         raise ValueError(f"unknown {settings.agent} hyper-parameters {sorted(unknown)}; valid: {sorted(hyper)}")
@@ -213,8 +235,41 @@ def resolve_hyper(settings: TrainSettings) -> tuple[dict, CurriculumConfig]:
         raise ValueError("distill_whiten=true needs distill_standardize=true: it projects the standardized features")
     if settings.imitation_share is not None:
         hyper["imitation_share"] = float(settings.imitation_share)
-    cur = CurriculumConfig.from_dict({**base["curriculum"], **settings.curriculum_options})
+    check_curriculum_fixes(hyper)
+    cur = CurriculumConfig.from_dict({**curriculum_table(base["curriculum"], hyper), **settings.curriculum_options})
     return hyper, cur
+
+
+def check_curriculum_fixes(hyper: dict) -> None:
+    """A ValueError naming the first bad :data:`CURRICULUM_FIXES` value of ``hyper``."""
+    from sgbench.curriculum import RULES
+
+    one_of("curriculum_start", hyper["curriculum_start"], ("ours", "authors"))
+    one_of("curriculum_steps", hyper["curriculum_steps"], ("ours", "authors"))
+    one_of("curriculum_rule", hyper["curriculum_rule"], RULES)
+    for key in ("easier_replays", "contact_grace"):
+        value = hyper[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"{key} must be a whole number >= 0 (0: off), got {value!r}")
+    if hyper["easier_replays"] == 1:
+        raise ValueError("easier_replays=1 would replay every reset (no episode at the level): use 0 (off) or >= 2")
+
+
+def curriculum_table(table: dict, hyper: dict) -> dict:
+    """A ``[curriculum]`` table with ``curriculum_start`` and ``curriculum_steps`` applied: ``"authors"``
+    start puts ``r_start`` at 1.2 m and re-spaces ``r_step`` to reach ``r_max`` in the table's number of
+    R steps; ``"authors"`` steps set ``r_step`` = 4/60 m and phi's step to 30 degrees."""
+    out = dict(table)
+    cur = CurriculumConfig.from_dict(dict(table))
+    if hyper["curriculum_start"] == "authors":
+        steps = max(int(math.floor((cur.r_max - cur.r_start) / cur.r_step + 1e-6)), 1)
+        out["r_start"] = AUTHORS_R_START
+        out["r_step"] = (cur.r_max - AUTHORS_R_START) / steps
+    if hyper["curriculum_steps"] == "authors":
+        out["r_step"] = AUTHORS_R_STEP
+        out.pop("phi_step", None)
+        out["phi_step_deg"] = AUTHORS_PHI_STEP_DEG
+    return out
 
 
 def graph_encoder_options(settings: TrainSettings, hyper: dict) -> dict:

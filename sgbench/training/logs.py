@@ -11,7 +11,16 @@ import numpy as np
 from sgbench.curriculum import CurriculumConfig
 
 CSV_COLUMNS = ("episode", "steps", "length", "level_R", "level_phi", "demo", "success", "collision", "time_out",
-               "return")
+               "return", "replay", "level")
+"""``episodes.csv``'s columns: ``level_R`` (m) and ``level_phi`` (rad) are the start played (an easier
+replay's where ``replay`` is 1), ``level`` the curriculum's level index at the reset (-1: none).
+Logs written before ``replay`` and ``level`` existed end at ``return``."""
+
+
+def csv_header(path: Path) -> tuple[str, ...]:
+    """The columns of an existing ``episodes.csv`` (its first row)."""
+    with Path(path).open(newline="") as f:
+        return tuple(next(csv.reader(f), CSV_COLUMNS))
 
 
 def plot_training(csv_path: Path, out_dir: Path, window: int = 30,

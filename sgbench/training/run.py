@@ -28,8 +28,10 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     from sgbench.sim.gym_env import NavigationGymEnv
     from sgbench.wrappers import SceneGraphObservation
 
+    grace = int(hyper.get("contact_grace", 0))  # the authors' early-contact grace (physics steps), training only
     env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder,
-                           protocol=settings.protocol, split="train")  # v2: train layouts only
+                           protocol=settings.protocol, split="train",  # v2: train layouts only
+                           sim_options=dict(contact_grace_physics_steps=grace) if grace else None)
     distance_weight, angle_weight = float(hyper["shaping_distance"]), float(hyper["shaping_angle"])
     if settings.shaping and (distance_weight > 0 or angle_weight > 0):
         from sgbench.shaping import ProgressShaping
@@ -122,7 +124,8 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             log(f"{final} already trained for {done['steps_done']} steps: nothing to do")
             return str(final)
 
-    curriculum = Curriculum(cur_config) if settings.curriculum else None
+    curriculum = Curriculum(cur_config, rule=str(hyper["curriculum_rule"]),
+                            replay_every=int(hyper["easier_replays"])) if settings.curriculum else None
     state = None
     state_path = resume_dir / "state.pkl"
     if state_path.exists():
@@ -172,6 +175,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     csv_path = run_dir / "episodes.csv"
     logs.truncate_csv(csv_path, episode_index)
     new_file = not csv_path.exists() or csv_path.stat().st_size == 0
+    columns = logs.CSV_COLUMNS if new_file else logs.csv_header(csv_path)  # a resumed older log keeps its columns
     csv_file = csv_path.open("a", newline="")
     writer = csv.writer(csv_file)
     if new_file:
@@ -207,10 +211,12 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             for info, done in zip(self.locals["infos"], self.locals["dones"]):
                 if not done or "episode_index" not in info:
                     continue
-                writer.writerow([info["episode_index"], self.num_timesteps, info["episode_length"],
-                                 f"{info['level_R']:.4f}", f"{info['level_phi']:.4f}", int(info["demo"]),
-                                 int(info["success"]), int(info["collision"]), int(info["time_out"]),
-                                 f"{info['episode_return']:.3f}"])
+                row = dict(episode=info["episode_index"], steps=self.num_timesteps, length=info["episode_length"],
+                           level_R=f"{info['level_R']:.4f}", level_phi=f"{info['level_phi']:.4f}",
+                           demo=int(info["demo"]), success=int(info["success"]), collision=int(info["collision"]),
+                           time_out=int(info["time_out"]), **{"return": f"{info['episode_return']:.3f}"},
+                           replay=int(info.get("replay", False)), level=int(info.get("level", -1)))
+                writer.writerow([row[c] for c in columns])
                 self.episodes = info["episode_index"] + 1
                 if not info["demo"]:
                     self.recent = (self.recent + [bool(info["success"])])[-30:]
