@@ -68,9 +68,10 @@ def main(argv=None) -> int:
             frame = load_episodes(folder, cur)
             for r in level_outcomes(frame).itertuples():
                 table.append(dict(r._asdict(), task=task, protocol=protocol, builder=builder, encoder=encoder,
-                                  seed=seed, level=level_name(r.level, cur)))
+                                  seed=seed, level_index=r.level, level=level_name(r.level, cur)))
             table.append(dict(run_outcomes(frame), task=task, protocol=protocol, builder=builder, encoder=encoder,
-                              seed=seed, level="all levels", last_quarter_success_driven=float("nan")))
+                              seed=seed, level="all levels", level_index=-1,
+                              last_quarter_success_driven=float("nan")))
     frame = pd.DataFrame(table)
     args.note.parent.mkdir(parents=True, exist_ok=True)
     args.note.write_text(note(frame, figures, references, args.note.parent).replace("{layouts}", str(args.layouts))
@@ -78,6 +79,36 @@ def main(argv=None) -> int:
     for path in [*figures, args.note]:
         print(path)
     return 0
+
+
+def findings(frame: pd.DataFrame, references: dict) -> list[str]:
+    """The measured summary over every row and seed: where the runs stop and how their episodes end there."""
+    per_level = frame[frame["level"] != "all levels"]
+    totals = frame[frame["level"] == "all levels"]
+    last = per_level.sort_values("level_index").groupby(["task", "encoder", "seed"]).tail(1)
+    stuck = last["level"].value_counts()
+    first = per_level[per_level["level_index"] == 0]
+    span = lambda v, unit="%": f"{v.min():.1f}-{v.max():.1f}{unit}"  # noqa: E731
+    touch = [ref["touch"] for ref in references.values()]
+    lines = ["## What the logs show", "",
+             f"- {len(last)} runs ({last[['task', 'encoder']].drop_duplicates().shape[0]} rows x seeds). The last "
+             f"level each run played: " + ", ".join(f"{level} ({n} runs)" for level, n in stuck.items()) + ".",
+             f"- Level 1 is passed on its first {first['episodes'].min()}-{first['episodes'].max()} policy "
+             f"episodes, {first['free'].min()}-{first['free'].max()} of them free (a success in one step: the "
+             "start is inside the success region)."]
+    if len(last):
+        lines.append(f"- At the last level reached: {last['episodes'].min()}-{last['episodes'].max()} policy "
+                     f"episodes a run, success {span(last['success_driven'])}, collision {span(last['collision_driven'])}, "
+                     f"time-out {span(last['time_out_driven'])}; the success share of the last quarter of them "
+                     f"{span(last['last_quarter_success_driven'])}.")
+    if len(totals):
+        lines.append(f"- Over all levels, the policy's own success share is {span(totals['success'])} with the free "
+                     f"episodes and {span(totals['success_driven'])} without them.")
+    if touch:
+        lines.append(f"- The start at 1.0 m leaves the footprint {1.0 - max(t[2] for t in touch):.2f} m (worst "
+                     f"target) to {1.0 - min(t[1] for t in touch):.2f} m (median target) from the table; "
+                     f"at full speed (1.2 m/s, 15 Hz) the robot covers 0.08 m a step.")
+    return lines + [""]
 
 
 def note(frame: pd.DataFrame, figures: list[Path], references: dict, base: Path) -> str:
@@ -89,6 +120,7 @@ def note(frame: pd.DataFrame, figures: list[Path], references: dict, base: Path)
              "error 0 <= 13 degrees), so the policy did nothing. Shares in % of the level's episodes; "
              "*driven*: the same without the free episodes; *last quarter*: the driven success share of "
              "the level's last quarter of driven episodes.", ""]
+    lines += findings(frame, references)
     lines += ["## Closest start distance", "",
               "The closest distance from the target at which the robot's centre may stand (over every target "
               "and, protocol 2, the first {layouts} train layouts; min / median / max, m): the footprint (radius "

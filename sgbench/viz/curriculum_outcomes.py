@@ -179,7 +179,7 @@ def plot_outcomes(runs: dict[int, Path], title: str, stem: Path, closest: dict |
         shares = pd.DataFrame({o: (own["outcome"] == o).astype(float) for o in OUTCOMES})
         shares = 100.0 * shares.rolling(window, min_periods=1).mean()
         ax.stackplot(own["episode"], *[shares[o] for o in OUTCOMES], colors=[COLOURS[o] for o in OUTCOMES],
-                     step="post", linewidth=0)
+                     step="post", linewidth=0, rasterized=True)
         ax.set_ylim(0, 100)
         ax.set_ylabel(f"seed {seed}\n% of last {window}\npolicy episodes")
         ax_level = ax.twinx()
