@@ -89,13 +89,13 @@ def findings(frame: pd.DataFrame, references: dict) -> list[str]:
     stuck = last["level"].value_counts()
     first = per_level[per_level["level_index"] == 0]
     span = lambda v, unit="%": f"{v.min():.1f}-{v.max():.1f}{unit}"  # noqa: E731
+    count = lambda v: f"{v.min()}" if v.min() == v.max() else f"{v.min()}-{v.max()}"  # noqa: E731
     touch = [ref["touch"] for ref in references.values()]
     lines = ["## What the logs show", "",
              f"- {len(last)} runs ({last[['task', 'encoder']].drop_duplicates().shape[0]} rows x seeds). The last "
              f"level each run played: " + ", ".join(f"{level} ({n} runs)" for level, n in stuck.items()) + ".",
-             f"- Level 1 is passed on its first {first['episodes'].min()}-{first['episodes'].max()} policy "
-             f"episodes, {first['free'].min()}-{first['free'].max()} of them free (a success in one step: the "
-             "start is inside the success region)."]
+             f"- Level 1 is left after {count(first['episodes'])} policy episodes, {count(first['free'])} of them "
+             "free (a success in one step: the start is inside the success region)."]
     if len(last):
         lines.append(f"- At the last level reached: {last['episodes'].min()}-{last['episodes'].max()} policy "
                      f"episodes a run, success {span(last['success_driven'])}, collision {span(last['collision_driven'])}, "
@@ -105,9 +105,10 @@ def findings(frame: pd.DataFrame, references: dict) -> list[str]:
         lines.append(f"- Over all levels, the policy's own success share is {span(totals['success'])} with the free "
                      f"episodes and {span(totals['success_driven'])} without them.")
     if touch:
-        lines.append(f"- The start at 1.0 m leaves the footprint {1.0 - max(t[2] for t in touch):.2f} m (worst "
-                     f"target) to {1.0 - min(t[1] for t in touch):.2f} m (median target) from the table; "
-                     f"at full speed (1.2 m/s, 15 Hz) the robot covers 0.08 m a step.")
+        medians = sorted(1.0 - t[1] for t in touch)
+        lines.append(f"- A start at 1.0 m leaves {1.0 - max(t[2] for t in touch):.2f} m between the footprint and the "
+                     f"table at the closest target ({medians[0]:.2f}-{medians[-1]:.2f} m at the median target of "
+                     f"each task); at full speed (1.2 m/s, 15 Hz) the robot covers 0.08 m a step.")
     return lines + [""]
 
 

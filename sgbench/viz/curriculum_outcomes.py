@@ -119,10 +119,11 @@ def run_outcomes(frame: pd.DataFrame) -> dict:
                 time_out_driven=pct(driven[driven["outcome"] == "time-out"], driven))
 
 
-def closest_start_distances(task: str, protocol: int = 2, layouts: int = 40, step: float = 0.005) -> dict:
+def closest_start_distances(task: str, protocol: int = 2, layouts: int = 20, step: float = 0.01,
+                            reach: float = 1.2) -> dict:
     """The closest distance (m) from the target at which the robot's centre may stand: over every
     target of the task's scene (protocol 1) or of its first ``layouts`` train layouts (protocol 2),
-    on a grid of ``step`` m around each target. ``touch``: the footprint (radius
+    on a grid of ``step`` m within ``reach`` m of each target (each distance is exact to ``step``). ``touch``: the footprint (radius
     :data:`sgbench.sim.robot.ROBOT_RADIUS`) just touches the nearest obstacle; ``start``: with the
     start pose's extra margin (:data:`sgbench.sim.episode.START_MARGIN`), the closest admissible
     start. Each is a ``(min, median, max)`` over targets (and layouts)."""
@@ -138,7 +139,7 @@ def closest_start_distances(task: str, protocol: int = 2, layouts: int = 40, ste
         scenes = [make_layout(spec, first + k) for k in range(layouts)]
     else:
         scenes = [spec]
-    offsets = np.arange(-1.5, 1.5 + step / 2, step)
+    offsets = np.arange(-reach, reach + step / 2, step)
     grid = np.stack(np.meshgrid(offsets, offsets), -1).reshape(-1, 2)
     radius = np.hypot(grid[:, 0], grid[:, 1])
     touch, start = [], []
