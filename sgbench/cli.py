@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
+
+_STARTED = time.perf_counter()
+"""When this process started running sgbench (the progress lines' elapsed time counts from here)."""
 
 from sgbench.text import DEFAULT_TEXT_ENCODER
 
@@ -90,7 +94,7 @@ def _cmd_render(args) -> int:
         if not 0 <= args.layout < stop - first:
             raise ValueError(f"--layout {args.layout}: the {split} split has layouts 0..{stop - first - 1}")
         options["layout"] = first + args.layout
-    info = _render(args.task, Path(args.out), args.seed, args.steps, args.camera_size, options, protocol, split)
+    info = _render(args.task, Path(args.out), args.episode_seed, args.steps, args.camera_size, options, protocol, split)
     print(f"{args.task}: {_outcome_text(info)}")
     print(f"wrote {args.out}")
     return 0
@@ -212,6 +216,14 @@ def _cmd_bench(args) -> int:
     raise SystemExit(f"unknown benchmark {args.what!r}")
 
 
+BENCHMARKS = ("env", "graph", "eval", "train", "leaderboard", "startup", "speeds")
+"""What ``sgbench bench`` times."""
+
+DEMO_AGENTS = ("oracle", "prior-goal", "dagger")
+"""The demo's agents, in board order: the privileged planner (the ceiling), the graph-free floor
+(v2's reference agents: add ``spin``, ``sweep`` and ``prior-search`` here as they land) and a shipped
+trained agent (its scene-encoder checkpoints in ``baselines/checkpoints/``)."""
+
 REGISTRIES = {
     "tasks": ("sgbench.sim.tasks", "TASKS"),
     "builders": ("sgbench.builders", "BUILDERS"),
@@ -230,12 +242,12 @@ def _registry(kind: str):
 
 def _cmd_list(args) -> int:
     registry = _registry(args.kind)
-    entries = registry.entries()
+    rows = registry.listing()  # sgbench's own without importing them: no torch, no SAPIEN
     broken = registry.broken()
-    width = max([len(e.name) for e in entries] + [len(n) for n in broken] + [4])
-    for e in entries:
-        source = "" if e.source == "builtin" else f"  [{e.source}]"
-        print(f"{e.name.ljust(width)}  {e.description}{source}")
+    width = max([len(name) for name, _, _ in rows] + [len(n) for n in broken] + [4])
+    for name, description, source in rows:
+        source = "" if source == "builtin" else f"  [{source}]"
+        print(f"{name.ljust(width)}  {description}{source}")
     for name, error in sorted(broken.items()):
         print(f"{name.ljust(width)}  BROKEN: {error}")
     return 0
@@ -256,7 +268,7 @@ def _build_view_graph(args, builder_name: str, options: dict):
     view = SceneView(spec, args.target, chair_config)
     text_encoder = make_text_encoder(args.text_encoder)
     builder = make_builder(builder_name, **options)
-    return view, build_graph(view, builder, text_encoder, args.text_encoder, seed=args.seed), text_encoder
+    return view, build_graph(view, builder, text_encoder, args.text_encoder, seed=args.episode_seed), text_encoder
 
 
 def _cmd_graph(args) -> int:
@@ -300,7 +312,7 @@ def _cmd_graph_quality(args) -> int:
         builders = [("ground-truth", {}), ("noisy", {}), ("perception", {})]
     else:
         builders = [(args.builder, parse_options(args.builder_opt))]
-    seeds = [int(s) for s in args.seeds.split(",")]
+    seeds = list(_parse_seeds(args.episode_seeds, "--episode-seeds"))
     df = evaluate_builders(tasks, builders, make_text_encoder(args.text_encoder), seeds,
                            progress=lambda m: print("  " + m, file=sys.stderr))
     print(df.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
@@ -318,7 +330,7 @@ def _cmd_episodes(args) -> int:
     protocol = str(check_protocol(args.protocol))
     splits = [None] if protocol == "1" else (["val", "test"] if args.split is None else [args.split])
     for task, split in ((t, sp) for t in tasks for sp in splits):
-        fresh = generate_episode_set(task, seed=args.seed, protocol=protocol, split=split)
+        fresh = generate_episode_set(task, seed=args.generator_seed, protocol=protocol, split=split)
         name = episode_set_path(task, protocol, split).name
         path = Path(args.out) / name if args.out else episode_set_path(task, protocol, split)
         if split:
@@ -358,39 +370,128 @@ def _cmd_validity(args) -> int:
     return 0
 
 
-def _parse_seeds(text: str) -> tuple[int, ...]:
+def _parse_seeds(text: str, flag: str = "--seeds") -> tuple[int, ...]:
     try:
         seeds = tuple(int(s) for s in text.split(",") if s.strip())
     except ValueError:
-        raise ValueError(f"--seeds must be comma-separated integers, got {text!r}") from None
+        raise ValueError(f"{flag} must be comma-separated integers, got {text!r}") from None
     if not seeds:
-        raise ValueError("--seeds is empty")
+        raise ValueError(f"{flag} is empty")
     return seeds
 
 
-def _eval_config(args):
+def _graph_settings(agent_cls, agent: str, builder: str | None, encoder: str | None) -> tuple[str, str]:
+    """The builder and encoder of a run: for an agent that reads graphs the given ones (None:
+    ``ground-truth`` and ``scene``); for one that does not, ``--builder`` or ``--encoder`` is an error
+    (it would be ignored), else ``ground-truth`` and ``none``."""
+    if getattr(agent_cls, "uses_graph", False):
+        return builder or "ground-truth", encoder or "scene"
+    given = [flag for flag, value in (("--builder", builder), ("--encoder", encoder)) if value is not None]
+    if given:
+        raise ValueError(f"agent {agent!r} reads no scene graph, so {' and '.join(given)} would be ignored: leave "
+                         f"{'them' if len(given) > 1 else 'it'} out, or give an agent that reads graphs (dagger, "
+                         f"sac-cirl, or your own with uses_graph = True)")
+    return "ground-truth", "none"
+
+
+def _eval_config(args, task: str | None = None, split: str | None = None, agent_cls=None):
+    from sgbench.agents import AGENTS
     from sgbench.registry import parse_options
     from sgbench.evaluate import EvalConfig
 
+    agent_cls = agent_cls or AGENTS.get(args.agent)
+    builder, encoder = _graph_settings(agent_cls, args.agent, args.builder, args.encoder)
     return EvalConfig(
-        task=args.task, agent=args.agent, builder=args.builder, builder_options=parse_options(args.builder_opt),
-        encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
+        task=task or args.task, agent=args.agent, builder=builder, builder_options=parse_options(args.builder_opt),
+        encoder=encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
         agent_options=parse_options(args.agent_opt), track=args.track, seeds=_parse_seeds(args.seeds),
         budget=args.budget, checkpoint=args.checkpoint, workers=args.workers, episodes=args.episodes, out=args.out,
         backend=args.backend, video=args.video, retrain=args.retrain, hyper=parse_options(args.hyper),
-        protocol=args.protocol, split=args.split, train_builder=args.train_builder,
+        protocol=args.protocol, split=split if split is not None else args.split, train_builder=args.train_builder,
         train_builder_options=parse_options(args.train_builder_opt))
 
 
-def _cmd_evaluate(args) -> int:
-    from sgbench.evaluate import evaluate, summarize
+def _eval_splits(args, task: str) -> list[str | None]:
+    """The splits a task is played on: protocol 2 without --split (or ``both``): val, then test."""
+    from sgbench.sim.tasks import get_task_spec
 
-    config = _eval_config(args)
-    frame = evaluate(config, progress=not args.quiet)
-    table = summarize(frame)
+    if not get_task_spec(task, args.protocol).has_layouts:
+        if args.split not in (None, "both"):
+            from sgbench.protocol import check_split
+
+            check_split("1", args.split)  # protocol 1 has no splits: its error
+        return [None]
+    return ["val", "test"] if args.split in (None, "both") else [args.split]
+
+
+def _cmd_evaluate(args) -> int:
+    """Every task (``--task all``) x seed x split, resumably: the plan and its estimate first, then one
+    progress line per step with an ETA."""
+    from sgbench.plan import Progress, describe_plan, plan_runs, total_seconds
+    from sgbench.sim.tasks import TASKS
+
+    tasks = TASKS.names() if args.task == "all" else [args.task]
+    seeds = _parse_seeds(args.seeds)
+    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    say(f"sgbench evaluate: agent {args.agent} on {', '.join(tasks)} (protocol {args.protocol}) x seeds "
+        f"{','.join(map(str, seeds))}; records in {Path(args.out) / 'records.sqlite'}")
+    from sgbench.agents import AGENTS
+    from sgbench.bench.speeds import RUN_SETUP_S
+    from sgbench.protocol import load_episode_set
+
+    from dataclasses import replace
+
+    agent_cls = AGENTS.get(args.agent)
+    trainable = bool(getattr(agent_cls, "trainable", False))
+    jobs = []
+    for task in tasks:
+        splits = _eval_splits(args, task)
+        jobs.append((replace(_eval_config(args, task, None, agent_cls), split=splits[0]), splits))
+    budgets = {c.task: (c.budget if c.budget is not None else (int(agent_cls.standard_budget(c.task)) if trainable
+                                                                else 0)) for c, _ in jobs}
+    sizes = {c.task: len(load_episode_set(c.task, protocol=str(2 if s[0] else 1), split=s[0]))
+             for c, s in jobs}
+    quick = plan_runs(jobs, trainable, budgets, sizes, full=False)
+    steps = sum(len(r.splits) for r in quick)
+    progress = Progress(steps, total_seconds(quick, RUN_SETUP_S), enabled=not args.quiet, start=_STARTED)
+    progress.say(f"[0/{steps}] planning {len(quick)} runs x their splits (a first estimate)")
+    from sgbench.evaluate import check_config, evaluate
+
+    check_config(jobs[0][0])  # names, plugins, options and --out before anything is trained or written
+    runs = plan_runs(jobs, trainable, budgets, sizes, full=True)
+    say("what will run:")
+    for line in describe_plan(runs, RUN_SETUP_S):
+        say(line)
+    progress.left_s = total_seconds(runs, RUN_SETUP_S)
+    by_task = {}
+    for r in runs:
+        by_task.setdefault(r.task, []).append(r)
+    frames = []
+    for config, splits in jobs:
+        planned = by_task[config.task]
+        for i, split in enumerate(splits):
+            estimate = sum(r.eval_s / len(r.splits) + RUN_SETUP_S + (r.train_s + RUN_SETUP_S if i == 0 and
+                                                                       r.checkpoint == "train" else 0) for r in planned)
+            what = f"{config.task} ({split or 'the set'}), seeds {','.join(map(str, config.seeds))}"
+            trains = [r.seed for r in planned if r.checkpoint == "train"]
+            progress.step(what + (f": training seeds {','.join(map(str, trains))} first" if i == 0 and trains
+                                  else ""), estimate)
+            frames.append(evaluate(replace(config, split=split), progress=not args.quiet,
+                                   log=(lambda m: None) if args.quiet else print))
+    progress.close()
+    from sgbench.evaluate import summarize
+
+    for frame in frames:
+        _print_summary(frame, summarize(frame), Path(args.out))
+    return 0
+
+
+def _print_summary(frame, table, out: Path) -> None:
     first = frame.iloc[0]
-    print(f"\n{config.task} / agent {config.agent} / builder {first['builder']} / encoder {first['encoder']} "
-          f"({config.track} track): {len(frame)} episode records in {Path(config.out) / 'records.sqlite'}")
+    split = first.get("split")
+    print(f"\n{first['task']}{f' ({split})' if isinstance(split, str) else ''} / agent {first['agent']} / builder "
+          f"{first['builder']} / encoder {first['encoder']} ({first['track']} track): {len(frame)} episode records in "
+          f"{out / 'records.sqlite'}")
     shown = table.copy()
     for col in shown.columns:
         if col.startswith("SR") or col in ("collision", "time_out"):
@@ -400,7 +501,6 @@ def _cmd_evaluate(args) -> int:
     shown["n"] = shown["n"].map(lambda v: f"{v:.0f}" if v == v else "")
     print(shown.to_string(index=False))
     print("(percentages; SR_lo/SR_hi: 95% Wilson interval; mean/std: over seeds)")
-    return 0
 
 
 def _cmd_leaderboard(args) -> int:
@@ -443,9 +543,9 @@ def _cmd_train(args) -> int:
     from sgbench.training.run import run_training
 
     settings = TrainSettings(
-        task=args.task, builder=args.builder, builder_options=parse_options(args.builder_opt),
-        encoder=args.encoder, encoder_options=parse_options(args.encoder_opt), text_encoder=args.text_encoder,
-        track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=args.curriculum,
+        task=args.task, builder=args.builder or "ground-truth", builder_options=parse_options(args.builder_opt),
+        encoder=args.encoder or "scene", encoder_options=parse_options(args.encoder_opt),
+        text_encoder=args.text_encoder, track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=args.curriculum,
         imitation=args.imitation, imitation_share=args.imitation_share, shaping=args.shaping,
         hyper=parse_options(args.hyper), protocol=args.protocol, agent=args.agent)
     path = run_training(settings, progress=not args.quiet)
@@ -453,59 +553,131 @@ def _cmd_train(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sgbench", description="Scene-graph navigation benchmark (SAPIEN / ManiSkill3).")
-    sub = parser.add_subparsers(dest="command", required=True)
+class Parser(argparse.ArgumentParser):
+    """sgbench's argument parser: defaults in every help line, close-match suggestions for a
+    mistyped subcommand, choice or flag (exit code 2, as argparse's own errors)."""
 
-    p = sub.add_parser("tasks", help="list the registered tasks")
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        import difflib
+        import re
+
+        match = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if match:
+            choices = re.findall(r"'([^']*)'", match.group(2)) or [c.strip() for c in match.group(2).split(",")]
+            close = difflib.get_close_matches(match.group(1), choices, n=3, cutoff=0.5)
+            if close:
+                message += f"; did you mean {' or '.join(repr(c) for c in close)}?"
+        super().error(message)
+
+
+class DeprecatedFlag(argparse.Action):
+    """An old flag name, kept working: it stores into the new flag's ``dest`` and says, once on
+    stderr, what the flag is called now."""
+
+    def __init__(self, option_strings, dest, new: str, why: str = "", **kwargs):
+        self.new, self.why = new, why
+        super().__init__(option_strings, dest, help=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"{parser.prog}: warning: {option_string} is deprecated, use {self.new}{self.why}", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def _comma_list(text: str) -> list[str]:
+    return [part.strip() for part in str(text).split(",") if part.strip()]
+
+
+PROTOCOL_HELP = "1: the paper's fixed scenes; 2: layouts that vary, trained on train layouts (tasks/v2/)"
+SEEDS_HELP = "training seeds, comma-separated, e.g. 0,1,2"
+WORKERS_HELP = "processes that play episodes side by side (2 on a 2-core machine)"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import sgbench
+
+    parser = Parser(prog="sgbench", description="Scene-graph navigation benchmark (SAPIEN / ManiSkill3).",
+                    epilog="Plugins: a name registered by a decorator in your own file reaches every command "
+                           "with --plugin my_enc.py (or SGBENCH_PLUGINS); wherever a name is asked, "
+                           "'module:attr' and 'file.py:attr' work too.")
+    parser.add_argument("--version", action="version", version=f"sgbench {sgbench.__version__}")
+    plugin_help = ("a plugin file (my_enc.py) or module (mypkg.encoders) to import first, so the names its "
+                   "decorators register reach this command; repeatable or comma-separated")
+    parser.add_argument("--plugin", dest="plugins", action="append", default=[], metavar="FILE_OR_MODULE",
+                        help=plugin_help)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
+
+    def command(name: str, help: str, **kwargs) -> Parser:
+        p = sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".", **kwargs)
+        p.add_argument("--plugin", dest="sub_plugins", action="append", default=[], metavar="FILE_OR_MODULE",
+                       help=plugin_help)
+        return p
+
+    def opts(p, flag: str, whose: str):
+        p.add_argument(flag, action="append", default=[], metavar="KEY=VALUE",
+                       help=f"an option of {whose} (JSON value, else text); repeatable")
+
+    p = command("tasks", "list the registered tasks with their ids")
     p.set_defaults(func=_cmd_tasks)
 
-    p = sub.add_parser("list", help="list registered plugins with their one-line descriptions")
-    p.add_argument("kind", choices=sorted(REGISTRIES))
+    p = command("list", "list registered plugins with their one-line descriptions")
+    p.add_argument("kind", choices=sorted(REGISTRIES), help="which registry")
     p.set_defaults(func=_cmd_list)
 
     def scene_args(p):
-        p.add_argument("--task", default="two-wall")
+        p.add_argument("--task", default="pole", help="a task name (sgbench tasks) or a spec .toml")
         p.add_argument("--target", type=int, default=0, help="target index")
-        p.add_argument("--chair-config", type=int, default=None)
-        p.add_argument("--seed", type=int, default=0, help="episode seed (noise of stochastic builders)")
-        p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+        p.add_argument("--chair-config", type=int, default=None, help="chair configuration (random-chairs)")
+        p.add_argument("--episode-seed", type=int, default=0,
+                       help="episode seed (the noise of stochastic builders)")
+        p.add_argument("--seed", dest="episode_seed", type=int, action=DeprecatedFlag, new="--episode-seed",
+                       why=" (--seed means a training seed elsewhere)")
+        p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="text encoder (sgbench list text-encoders)")
 
-    p = sub.add_parser("graph", help="draw a builder's scene graph over the map, next to the ground truth")
+    p = command("graph", "draw a builder's scene graph over the map, next to the ground truth")
     scene_args(p)
-    p.add_argument("--builder", default="ground-truth")
-    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--out", default="graph.png")
-    p.add_argument("--ply", default=None, help="also export the fused point cloud (perception builder)")
+    p.add_argument("--builder", default="ground-truth", help="graph builder (sgbench list builders)")
+    opts(p, "--builder-opt", "the builder")
+    p.add_argument("--out", default="graph.png", help="the picture to write")
+    p.add_argument("--ply", default=None, help="also export the fused point cloud to this .ply (perception builder)")
     p.set_defaults(func=_cmd_graph)
 
-    p = sub.add_parser("graph-quality", help="score builders against ground truth (the paper's Table I)")
+    p = command("graph-quality", "score builders against ground truth (the paper's Table I)")
     p.add_argument("--task", default="pole", help="a task or 'all'")
     p.add_argument("--builder", default="perception", help="a builder or 'all'")
-    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--seeds", default="0,1,2", help="episode seeds for stochastic builders")
-    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
+    opts(p, "--builder-opt", "the builder")
+    p.add_argument("--episode-seeds", default="0,1,2",
+                   help="episode seeds of stochastic builders, comma-separated")
+    p.add_argument("--seeds", dest="episode_seeds", action=DeprecatedFlag, new="--episode-seeds",
+                   why=" (--seeds means training seeds elsewhere)")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="text encoder (sgbench list text-encoders)")
     p.add_argument("--out", default="out/graph-quality",
                    help="folder for graph-quality.csv/.md ('' to skip; the committed table: --out leaderboard)")
     p.set_defaults(func=_cmd_graph_quality)
 
-    p = sub.add_parser("episodes", help="(re)generate a task's frozen episode set from its recorded seed")
+    p = command("episodes", "(re)generate a task's frozen episode set from its recorded seed")
     p.add_argument("--task", default="all", help="a task or 'all'")
-    p.add_argument("--seed", type=int, default=None, help="generator seed (default: the recorded one)")
-    p.add_argument("--out", default=None, help="folder (default: beside the task spec)")
+    p.add_argument("--generator-seed", type=int, default=None,
+                   help="the episode generator's seed (None: the one recorded in the set)")
+    p.add_argument("--seed", dest="generator_seed", type=int, action=DeprecatedFlag, new="--generator-seed",
+                   why=" (--seed means a training seed elsewhere)")
+    p.add_argument("--out", default=None, help="folder (None: beside the task spec)")
     p.add_argument("--check", action="store_true", help="only check that the committed set regenerates identically")
-    p.add_argument("--protocol", type=int, default=1, help="1: the paper's scenes; 2: layouts with val/test splits")
-    p.add_argument("--split", default=None, choices=["val", "test"], help="(protocol 2) one split (default: both)")
+    p.add_argument("--protocol", type=int, default=1, choices=[1, 2], help=PROTOCOL_HELP)
+    p.add_argument("--split", default=None, choices=["val", "test"], help="(protocol 2) one split (None: both)")
     p.set_defaults(func=_cmd_episodes)
 
-    p = sub.add_parser("validity", help="(protocol 2) measure whether a task's test set needs the graph")
+    p = command("validity", "(protocol 2) measure whether a task's test set needs the graph")
     p.add_argument("--task", default="all", help="a task or 'all'")
-    p.add_argument("--split", default="test", choices=["val", "test"])
+    p.add_argument("--split", default="test", choices=["val", "test"], help="the split to measure")
     p.add_argument("--records", default="runs/validity", help="where the oracle's and prior-goal's records go")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=1, help=WORKERS_HELP)
     p.add_argument("--out", default="out/validity",
                    help="folder for validity.csv/.md ('' to skip; the committed table: --out leaderboard)")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_validity)
 
     def agent_run_args(p, out: str, checkpoint_help: str, train_builder_default: str):
@@ -513,60 +685,64 @@ def build_parser() -> argparse.ArgumentParser:
         options, the seeds and the checkpoint, the workers and the folder."""
         p.add_argument("--train-builder", default=None,
                        help=f"(trainable agents) the graphs it is trained on, where they differ from those it is "
-                            f"tested on (default: {train_builder_default}); records name it in the agent's options")
-        p.add_argument("--train-builder-opt", action="append", default=[], metavar="KEY=VALUE")
-        p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
-        p.add_argument("--agent-opt", action="append", default=[], metavar="KEY=VALUE")
-        p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
-        p.add_argument("--track", default="state", choices=["state", "rgb"])
-        p.add_argument("--seeds", default="0", help="training seeds, e.g. 0,1,2")
-        p.add_argument("--budget", type=int, default=None, help="training steps (default: the task's standard budget)")
+                            f"tested on (None: {train_builder_default}); records name it in the agent's options")
+        opts(p, "--train-builder-opt", "the training builder")
+        opts(p, "--encoder-opt", "the graph encoder")
+        opts(p, "--agent-opt", "the agent")
+        p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="text encoder (sgbench list text-encoders)")
+        p.add_argument("--track", default="state", choices=["state", "rgb"], help="what the agent observes")
+        p.add_argument("--seeds", default="0", help=SEEDS_HELP)
+        p.add_argument("--budget", type=int, default=None,
+                       help="training steps (None: the task's standard budget, baselines/<agent>.toml)")
         p.add_argument("--checkpoint", default=None, help=checkpoint_help)
-        p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                       help="(trainable agents) override a training hyper-parameter, e.g. distill_steps=500")
+        opts(p, "--hyper", "the training (trainable agents), e.g. distill_steps=500")
         p.add_argument("--retrain", action="store_true",
                        help="train even where baselines/checkpoints/ ships a checkpoint for this configuration")
-        p.add_argument("--workers", type=int, default=1)
+        p.add_argument("--workers", type=int, default=1, help=WORKERS_HELP)
         p.add_argument("--episodes", type=int, default=None, metavar="K",
                        help="a representative subset of K episodes (stratified over distances and layouts; the same K "
-                            "always the same episodes)")
-        p.add_argument("--out", default=out)
-        p.add_argument("--quiet", action="store_true")
+                            "always the same episodes; None: the whole set)")
+        p.add_argument("--out", default=out, help="folder of the records (records.sqlite) and checkpoints")
+        p.add_argument("--quiet", action="store_true", help="no progress lines")
 
-    p = sub.add_parser("evaluate", help="run the standard protocol and record every episode")
-    p.add_argument("--task", required=True)
-    p.add_argument("--agent", required=True, help="sgbench list agents")
-    p.add_argument("--builder", default="ground-truth")
-    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--encoder", default="none")
+    p = command("evaluate", "run the standard protocol and record every episode; rerun the same command to resume")
+    p.add_argument("--task", required=True,
+                   help="a task (sgbench tasks), a spec .toml, or 'all' (every task, one after the other)")
+    p.add_argument("--agent", required=True, help="the agent (sgbench list agents, module:attr or file.py:attr)")
+    p.add_argument("--builder", default=None,
+                   help="(agents that read graphs) graph builder (None: ground-truth); an error for other agents")
+    opts(p, "--builder-opt", "the builder")
+    p.add_argument("--encoder", default=None,
+                   help="(agents that read graphs) graph encoder (sgbench list encoders, module:attr or "
+                        "file.py:attr; None: scene); an error for other agents")
     agent_run_args(p, "runs/eval", "test this trained agent instead of training one", "the --builder's")
-    p.add_argument("--protocol", type=int, default=1,
-                   help="1: the paper's fixed scenes; 2: layouts that vary, trained on train layouts (tasks/v2/)")
-    p.add_argument("--split", default=None,
-                   help="(protocol 2) val: for choosing settings; test (default): for reporting, never for choosing")
-    p.add_argument("--backend", default="local", choices=["local", "ray"])
+    p.add_argument("--protocol", type=int, default=1, choices=[1, 2], help=PROTOCOL_HELP)
+    p.add_argument("--split", default="both", choices=["val", "test", "both"],
+                   help="(protocol 2) val: for choosing settings; test: for reporting, never for choosing; both: "
+                        "val, then test, after one training")
+    p.add_argument("--backend", default="local", choices=["local", "ray"], help="where the workers run")
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
     p.set_defaults(func=_cmd_evaluate)
 
-    p = sub.add_parser("train", help="train sac-cirl (the paper's method) or dagger; rerun the same command to resume")
-    p.add_argument("--task", required=True)
+    p = command("train", "train sac-cirl (the paper's method) or dagger; rerun the same command to resume")
+    p.add_argument("--task", required=True, help="a task (sgbench tasks) or a spec .toml")
     p.add_argument("--agent", default="sac-cirl", choices=["sac-cirl", "dagger"],
-                   help="sac-cirl (default): the paper's method, baselines/sac-cirl.toml; dagger: the planner's "
+                   help="sac-cirl: the paper's method, baselines/sac-cirl.toml; dagger: the planner's "
                         "imitation recipe (DAgger labels, cloning, distilled actor), baselines/dagger.toml")
-    p.add_argument("--builder", default="ground-truth")
-    p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--encoder", default="scene")
-    p.add_argument("--encoder-opt", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER)
-    p.add_argument("--track", default="state", choices=["state", "rgb"])
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=int, default=None, help="environment steps (default: baselines/<agent>.toml)")
-    p.add_argument("--protocol", type=int, default=1,
-                   help="1: the paper's fixed scenes; 2: the task's v2 layouts, trained on its train layouts only")
-    p.add_argument("--out", default="runs/train")
+    p.add_argument("--builder", default=None, help="graph builder (None: ground-truth)")
+    opts(p, "--builder-opt", "the builder")
+    p.add_argument("--encoder", default=None, help="graph encoder (None: scene)")
+    opts(p, "--encoder-opt", "the graph encoder")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="text encoder (sgbench list text-encoders)")
+    p.add_argument("--track", default="state", choices=["state", "rgb"], help="what the agent observes")
+    p.add_argument("--seed", type=int, default=0, help="training seed")
+    p.add_argument("--budget", type=int, default=None,
+                   help="training steps (None: the task's standard budget, baselines/<agent>.toml)")
+    p.add_argument("--protocol", type=int, default=1, choices=[1, 2], help=PROTOCOL_HELP)
+    p.add_argument("--out", default="runs/train", help="folder of the training runs")
     cur = p.add_mutually_exclusive_group()
     cur.add_argument("--curriculum", dest="curriculum", action="store_true", default=None,
-                     help="the paper's (R, phi) curriculum (default: [train] curriculum of baselines/<agent>.toml: "
+                     help="the paper's (R, phi) curriculum (None: [train] curriculum of baselines/<agent>.toml: "
                           "on for sac-cirl, off for dagger)")
     cur.add_argument("--no-curriculum", dest="curriculum", action="store_false",
                      help="the task's own start distribution")
@@ -574,114 +750,163 @@ def build_parser() -> argparse.ArgumentParser:
     imi.add_argument("--imitation", dest="imitation", action="store_true", default=None,
                      help="the control module's demonstration episodes (the standard of both agents)")
     imi.add_argument("--no-imitation", dest="imitation", action="store_false", help="no control-module demonstrations")
-    p.add_argument("--imitation-share", type=float, default=None, help="share of demonstration episodes (0.3)")
+    p.add_argument("--imitation-share", type=float, default=None,
+                   help="share of demonstration episodes (None: baselines/<agent>.toml's, 0.3)")
     sha = p.add_mutually_exclusive_group()
     sha.add_argument("--shaping", dest="shaping", action="store_true", default=None,
                      help="add the training-only progress reward of sgbench/shaping.py (dagger's standard)")
     sha.add_argument("--no-shaping", dest="shaping", action="store_false",
                      help="train on the paper's reward alone (sac-cirl's standard)")
-    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a [hyper] value of baselines/<agent>.toml, e.g. bc_weight=0")
-    p.add_argument("--quiet", action="store_true")
+    opts(p, "--hyper", "the training: a [hyper] value of baselines/<agent>.toml, e.g. bc_weight=0")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_train)
 
-    p = sub.add_parser("leaderboard", help="compile records into tables and plots")
+    p = command("leaderboard", "compile records into tables and plots, beside the committed rows")
     p.add_argument("records", nargs="*", default=[],
-                   help="record databases or folders (default: runs/); the committed rows are added unless --no-committed")
+                   help="record databases or folders (none given: runs/); the committed rows are added unless "
+                        "--no-committed")
     p.add_argument("--no-committed", action="store_true",
                    help="leave out the committed records of the boards' rows (leaderboard/v1/records/, "
                         "leaderboard/v2/records/)")
     p.add_argument("--out", default="out/leaderboard",
-                   help="folder for the tables and plots (default: out/leaderboard; the committed boards: scripts/publish.sh)")
+                   help="folder for the tables and plots (the committed boards: scripts/publish.sh)")
     p.set_defaults(func=_cmd_leaderboard)
 
-    p = sub.add_parser("robustness", help="(protocol 2, test) success rate against graph quality: sweep the noisy "
-                                          "builder's level, each level an evaluate run")
-    p.add_argument("--task", required=True)
+    p = command("robustness", "(protocol 2, test) success rate against graph quality: sweep the noisy "
+                              "builder's level, each level an evaluate run")
+    p.add_argument("--task", required=True, help="a task (sgbench tasks) or a spec .toml")
     p.add_argument("--agent", required=True, help="a graph agent (sgbench list agents)")
-    p.add_argument("--encoder", required=True)
-    p.add_argument("--builder", default="noisy", help="a builder with a `level` and a `noise` option (noisy)")
+    p.add_argument("--encoder", required=True, help="graph encoder (sgbench list encoders)")
+    p.add_argument("--builder", default="noisy", help="a builder with a `level` and a `noise` option")
     p.add_argument("--builder-opt", action="append", default=[], metavar="KEY=VALUE",
-                   help="the builder's other options, the same at every level")
+                   help="the builder's other options, the same at every level; repeatable")
     p.add_argument("--levels", default="0,0.5,1,1.5,2",
-                   help="noise levels (0: ground truth, 1: the noisy builder's defaults, 2: twice the noise)")
+                   help="noise levels, comma-separated (0: ground truth, 1: the noisy builder's defaults, 2: twice "
+                        "the noise)")
     p.add_argument("--noise", default="per-layout", choices=["per-layout", "per-episode"],
-                   help="per-layout (default): one detector graph per scene; per-episode: a redraw every episode")
+                   help="per-layout: one detector graph per scene; per-episode: a redraw every episode")
     agent_run_args(p, "runs/robustness", "sweep this trained agent instead of training one",
                    "the checkpoint's, else ground-truth")
     p.set_defaults(func=_cmd_robustness, protocol=2, split="test", backend="local", video=0)
 
-    p = sub.add_parser("render", help="picture of a task: top-down map beside the robot camera")
-    p.add_argument("--task", default="pole")
-    p.add_argument("--out", default="scene.png")
-    p.add_argument("--seed", type=int, default=0)
+    p = command("render", "picture of a task: top-down map beside the robot camera")
+    p.add_argument("--task", default="pole", help="a task name (sgbench tasks) or a spec .toml")
+    p.add_argument("--out", default="scene.png", help="the picture to write")
+    p.add_argument("--episode-seed", type=int, default=0, help="episode seed (start pose, target)")
+    p.add_argument("--seed", dest="episode_seed", type=int, action=DeprecatedFlag, new="--episode-seed",
+                   why=" (--seed means a training seed elsewhere)")
     p.add_argument("--steps", type=int, default=30, help="greedy-agent steps before the picture (0: the start pose)")
-    p.add_argument("--camera-size", type=int, default=256)
-    p.add_argument("--target", type=int, default=None, help="target index (default: random)")
-    p.add_argument("--chair-config", type=int, default=None)
-    p.add_argument("--distance", type=float, default=None, help="start distance R in metres")
-    p.add_argument("--protocol", type=int, default=1, help="2: a layout of the task's v2 suite")
-    p.add_argument("--split", default=None, choices=["train", "val", "test"], help="(protocol 2) whose layouts")
+    p.add_argument("--camera-size", type=int, default=256, help="camera image side in pixels")
+    p.add_argument("--target", type=int, default=None, help="target index (None: random)")
+    p.add_argument("--chair-config", type=int, default=None, help="chair configuration (random-chairs)")
+    p.add_argument("--distance", type=float, default=None, help="start distance R in metres (None: random)")
+    p.add_argument("--protocol", type=int, default=1, choices=[1, 2], help=PROTOCOL_HELP)
+    p.add_argument("--split", default=None, choices=["train", "val", "test"],
+                   help="(protocol 2) whose layouts (None: train, or test with --layout)")
     p.add_argument("--layout", type=int, default=None, metavar="K",
-                   help="(protocol 2) the K-th layout of --split (default test); its id is the split's first + K")
+                   help="(protocol 2) the K-th layout of --split; its id is the split's first + K")
     p.set_defaults(func=_cmd_render)
 
-    p = sub.add_parser("demo", help="the main job: evaluate the reference agents on a task, print the leaderboard")
-    p.add_argument("--task", default="pole")
-    p.add_argument("--agents", nargs="+", default=["oracle", "random", "dagger"],
-                   help="agents to evaluate; dagger and sac-cirl run their shipped scene-encoder checkpoints (all "
-                        "seeds; an agent with none shipped is skipped)")
-    p.add_argument("--workers", type=int, default=2)
+    p = command("demo", "the main job: the reference agents on protocol v2's test split from shipped checkpoints "
+                        "(no training), their board beside the committed rows")
+    p.add_argument("--task", default="pole", help="a task (sgbench tasks)")
+    p.add_argument("--agents", nargs="+", default=",".join(DEMO_AGENTS), type=_comma_list, metavar="A,B",
+                   help="agents, comma-separated; a trained agent (dagger, sac-cirl) runs its shipped "
+                        "scene-encoder checkpoints (every shipped seed; one with none shipped is skipped)")
+    p.add_argument("--protocol", type=int, default=2, choices=[1, 2],
+                   help=PROTOCOL_HELP + "; the demo plays v2's test split, v1 the paper's fixed scenes")
+    p.add_argument("--workers", type=int, default=1, help=WORKERS_HELP)
     p.add_argument("--episodes", type=int, default=None, metavar="K",
-                   help="a representative subset of K episodes of the set")
-    p.add_argument("--out", default="out/demo")
+                   help="a representative subset of K episodes of the set (None: the whole set)")
+    p.add_argument("--out", default="out/demo", help="folder of the records and the board")
     p.add_argument("--picture", action="store_true", help="also render the task with a scripted episode")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("bench", help="benchmarks of the hot paths")
-    p.add_argument("what", choices=["env", "graph", "eval", "train"])
-    p.add_argument("--task", default="pole")
-    p.add_argument("--camera-size", type=int, default=64)
+    p = command("bench", "benchmarks of the hot paths (each against a bare baseline in the same run)")
+    p.add_argument("what", choices=BENCHMARKS, help="what to time")
+    p.add_argument("--task", default="pole", help="a task (sgbench tasks)")
+    p.add_argument("--camera-size", type=int, default=64, help="(env) camera image side in pixels")
     p.add_argument("--protocol", type=int, choices=[1, 2], default=1,
-                   help="(env, train, eval) protocol: 1, the paper's fixed scenes; 2, layouts that vary (env and "
-                        "train: a new train layout every episode; eval: the test set)")
-    p.add_argument("--steps", type=int, default=2000)
-    p.add_argument("--rounds", type=int, default=3)
+                   help=PROTOCOL_HELP + " (env and train: a new train layout every episode; eval: the test set)")
+    p.add_argument("--steps", type=int, default=2000, help="(env, train) steps per round")
+    p.add_argument("--rounds", type=int, default=3, help="(env, leaderboard, startup) rounds; the median is reported")
     p.add_argument("--json", default=None, help="also write the results as JSON")
-    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph, eval) text encoder")
-    p.add_argument("--agent", default=None, help="(eval) agent (default oracle); (train) dagger (default) or sac-cirl")
-    p.add_argument("--builder", default="ground-truth", help="(eval) graph builder")
-    p.add_argument("--encoder", default=None, help="(eval, train) graph encoder (default: none for eval, scene for train)")
-    p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) track")
+    p.add_argument("--text-encoder", default=DEFAULT_TEXT_ENCODER, help="(graph, eval, train) text encoder")
+    p.add_argument("--agent", default=None,
+                   help="(eval) agent (None: oracle); (train) sac-cirl or dagger (None: sac-cirl, as sgbench train)")
+    p.add_argument("--builder", default=None, help="(eval) graph builder (None: ground-truth)")
+    p.add_argument("--encoder", default=None,
+                   help="(eval, train) graph encoder (None: scene for agents that read graphs)")
+    p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) what the agent observes")
     p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
     p.add_argument("--episodes", type=int, default=20, help="(eval) episodes to play")
-    p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
-                   help="(train) override a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--records", nargs="*", default=None,
+                   help="(leaderboard) record folders compiled beside the committed rows (None: none)")
+    opts(p, "--hyper", "the training (train): a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_bench)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    from sgbench.registry import PluginError, RegistryError
-    from sgbench.sim.episode import StartPoseError
-    from sgbench.protocol import ProtocolError
-    from sgbench.sim.spec import TaskSpecError
+def parse_args(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """``parser.parse_args`` with close-match suggestions for unrecognized flags (exit 2)."""
+    import difflib
 
+    args, extras = parser.parse_known_args(argv)
+    if extras:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[args.command]
+        flags = [f for f in sub._option_string_actions if f.startswith("--")]
+        hints = []
+        for extra in extras:
+            if extra.startswith("-"):
+                close = difflib.get_close_matches(extra.split("=")[0], flags, n=2, cutoff=0.6)
+                if close:
+                    hints.append(f"{extra.split('=')[0]}: did you mean {' or '.join(close)}?")
+        sub.error(f"unrecognized arguments: {' '.join(extras)}" + (f" ({'; '.join(hints)})" if hints else "")
+                  + f"; see sgbench {args.command} --help")
+    args.plugins = [p for value in args.plugins + getattr(args, "sub_plugins", []) for p in _comma_list(value)]
+    return args
+
+
+def load_plugins(args) -> None:
+    """Import the ``--plugin`` files and modules (and ``SGBENCH_PLUGINS``) before the command runs."""
+    from sgbench.registry import load_env_plugins, load_plugin
+
+    for plugin in args.plugins:
+        load_plugin(plugin)
+    load_env_plugins()
+
+
+USER_ERRORS = (("sgbench.registry", "RegistryError"), ("sgbench.registry", "PluginError"),
+               ("sgbench.sim.spec", "TaskSpecError"), ("sgbench.sim.episode", "StartPoseError"),
+               ("sgbench.protocol", "ProtocolError"))
+"""A user's mistakes (one line, exit 2), by module and name: looked up only in modules already imported
+(an exception of a module never imported cannot have been raised), so the command line imports none
+of them (``sgbench.protocol`` imports SAPIEN) before the command needs it."""
+
+
+def _is_user_error(exc: BaseException) -> bool:
+    classes = tuple(getattr(sys.modules[m], name) for m, name in USER_ERRORS if m in sys.modules)
+    return isinstance(exc, (ValueError, FileNotFoundError) + classes)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parse_args(parser, argv)
     from sgbench.errors import environment_error_message
 
     try:
+        load_plugins(args)
         return args.func(args)
-    except (RegistryError, PluginError, TaskSpecError, StartPoseError, ProtocolError, ValueError,
-            FileNotFoundError) as exc:
-        print(f"sgbench {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except Exception as exc:  # a full disk, a folder it may not write, a broken database: one line, no traceback
-        message = environment_error_message(exc)
-        if message is None:
-            raise
+    except Exception as exc:  # a user's mistake, a full disk, a folder it may not write: one line, no traceback
+        if _is_user_error(exc):
+            message = str(exc)
+        else:
+            message = environment_error_message(exc)
+            if message is None:
+                raise
         print(f"sgbench {args.command}: error: {message}", file=sys.stderr)
         return 2
 

@@ -130,6 +130,7 @@ def check_config(config: EvalConfig):
     elif config.train_builder_options:
         raise ValueError("--train-builder-opt needs --train-builder")
     make_encoder(config.encoder, text.dim, **config.encoder_options)
+    check_graph_options(agent_cls, config)
     check_agent_options(agent_cls, config)
     check_out_folder(config.out)
     if config.checkpoint is not None:
@@ -179,6 +180,27 @@ def _check_task_name(task: str, spec) -> None:
                          f"differs (spec hash {spec.content_hash}, {spec.name!r} has {builtin.content_hash}): its "
                          f"records would pass for {spec.name!r}'s. Give it a name of its own and make its episode "
                          f"set with `sgbench episodes --task {task}`")
+
+
+def ignored_graph_options(config: EvalConfig) -> list[str]:
+    """The graph options of ``config`` that differ from the defaults (the flags that set them):
+    an agent that reads no graph would ignore every one."""
+    given = [("--builder", config.builder != "ground-truth"), ("--builder-opt", bool(config.builder_options)),
+             ("--encoder", config.encoder != "none"), ("--encoder-opt", bool(config.encoder_options)),
+             ("--train-builder", config.train_builder is not None)]
+    return [flag for flag, set_ in given if set_]
+
+
+def check_graph_options(agent_cls, config: EvalConfig) -> None:
+    """Refuse a builder or encoder for an agent that reads no scene graph (it would be silently
+    ignored, and its records would say ``-``)."""
+    if getattr(agent_cls, "uses_graph", False):
+        return
+    ignored = ignored_graph_options(config)
+    if ignored:
+        raise ValueError(f"agent {config.agent!r} reads no scene graph, so {' and '.join(ignored)} would be ignored: "
+                         f"leave {'them' if len(ignored) > 1 else 'it'} out, or give an agent that reads graphs "
+                         f"(dagger, sac-cirl, or your own with uses_graph = True)")
 
 
 def check_agent_options(agent_cls, config: EvalConfig) -> None:

@@ -27,4 +27,21 @@ def register_agent(name: str, **kwargs):
     return AGENTS.register(name, **kwargs)
 
 
-from sgbench.agents import dagger, greedy, oracle, prior_goal, random_agent, sac_cirl  # noqa: E402,F401  (registers the built-ins)
+# The built-ins, listed without importing their modules (torch, SAPIEN): each is imported when first
+# asked for, and its decorator registers the class (tests/test_registry.py checks the descriptions).
+for _name, _target, _text in (
+    ("dagger", "sgbench.agents.dagger:DaggerAgent",
+     "DAgger from the planner: SAC whose every step is labelled by the control module, cloned, then distilled."),
+    ("greedy", "sgbench.agents.greedy:GreedyAgent",
+     "Scripted: turns to face the target, drives straight at it, stops 1.0 m short (no obstacle avoidance)."),
+    ("oracle", "sgbench.agents.oracle:OracleAgent",
+     "Privileged: plans on the true map (task spec, chair configuration, target position) and follows with Pure "
+     "Pursuit."),
+    ("prior-goal", "sgbench.agents.prior_goal:PriorGoalAgent",
+     "graph-free reference (v2): the planner to the command's most likely goal over train layouts"),
+    ("random", "sgbench.agents.random_agent:RandomAgent",
+     'Uniform random actions in [-1, 1]^2, reproducible per episode (seeded from ``info["episode_seed"]``).'),
+    ("sac-cirl", "sgbench.agents.sac_cirl:SacCirlAgent",
+     "SGN-CIRL, the paper's method: SB3 SAC with the (R, phi) curriculum and 30% control-module episodes."),
+):
+    AGENTS.register_lazy(_name, _target, _text)

@@ -18,9 +18,12 @@ on a dummy batch before training time is spent.
 
 from __future__ import annotations
 
-import torch
+from typing import TYPE_CHECKING
 
 from sgbench.registry import PluginError, Registry
+
+if TYPE_CHECKING:
+    import torch
 
 ENCODERS: Registry = Registry("graph encoder", group="sgbench.encoders")
 
@@ -44,6 +47,8 @@ def validate_encoder(encoder, name: str, text_dim: int, batch: int = 3, num_node
 
     :raises PluginError: naming the encoder, what was expected and what came back.
     """
+    import torch
+
     where = f"graph encoder {name!r}"
     if not isinstance(encoder, torch.nn.Module):
         raise PluginError(f"{where}: must be a torch.nn.Module, got {type(encoder).__name__}")
@@ -75,4 +80,15 @@ def validate_encoder(encoder, name: str, text_dim: int, batch: int = 3, num_node
     return encoder
 
 
-from sgbench.encoders import attention, pooling  # noqa: E402,F401  (register the built-ins)
+# The built-ins, listed without importing torch; imported when first asked for (their decorators
+# register the classes; tests/test_registry.py checks the descriptions).
+for _name, _target, _text in (
+    ("attention", "sgbench.encoders.attention:GoalAttention",
+     "Learnable: multi-head attention from the goal text over nodes with positions relative to the robot."),
+    ("none", "sgbench.encoders.pooling:NoGraph", "No graph: the paper's baseline (an empty feature vector)."),
+    ("scene", "sgbench.encoders.pooling:ScenePooling",
+     "SGN-CIRL (scene): all nodes pooled into one row, weighted by cosine similarity to the goal text."),
+    ("target", "sgbench.encoders.pooling:TargetNode",
+     "SGN-CIRL (target): the row (extent, centre, embedding) of the node most similar to the goal text."),
+):
+    ENCODERS.register_lazy(_name, _target, _text)
