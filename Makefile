@@ -9,7 +9,7 @@ setup:
 	bash scripts/setup.sh
 
 demo: setup
-	$(VENV)/bin/sgbench demo --out out/demo
+	$(VENV)/bin/sgbench demo --workers 2 --out out/demo
 
 test: setup
 	$(VENV)/bin/python -m pytest -q

@@ -100,36 +100,58 @@ def _cmd_render(args) -> int:
     return 0
 
 
+def _demo_seeds(task: str, agent: str, protocol: int) -> list[int]:
+    """The seeds of ``agent``'s shipped scene-encoder checkpoints for ``task`` (ground-truth graphs, the
+    standard budget) in ``protocol``'s suite."""
+    from sgbench.training.checkpoints import shipped_checkpoint
+    from sgbench.training.config import TrainSettings, standard_budget
+
+    budget = standard_budget(task, agent)
+    return [seed for seed in range(10)
+            if shipped_checkpoint(TrainSettings(task=task, builder="ground-truth", encoder="scene", seed=seed,
+                                                agent=agent, protocol=protocol), budget) is not None]
+
+
 def _cmd_demo(args) -> int:
-    """The main job: the standard protocol on one task for the reference agents, then the leaderboard."""
+    """The main job: the demo's agents on one task (protocol v2's test split, or v1), from shipped
+    checkpoints only, then their board beside the committed rows of that task."""
     from dataclasses import replace
 
     from sgbench.evaluate import EvalConfig, evaluate
-    from sgbench.leaderboard import leaderboard_tables, load_records, markdown_table, write_leaderboard
-
-    out = Path(args.out)
-    print(f"sgbench demo: the standard protocol on task {args.task!r} for agents {', '.join(args.agents)} "
-          f"({args.workers} workers); records in {out}/, leaderboard in {out / 'leaderboard'}/")
+    from sgbench.leaderboard import COMMITTED_RECORDS, leaderboard_tables, load_records, markdown_table
+    from sgbench.leaderboard import write_leaderboard
     from sgbench.training.config import TRAINED_AGENTS
 
-    for agent in args.agents:
+    out = Path(args.out)
+    agents = [a for value in (args.agents if isinstance(args.agents[0], list) else [args.agents]) for a in value]
+    split = "test" if args.protocol == 2 else None
+    where = f"protocol v2, {split} split" if split else "protocol v1"
+    print(f"sgbench demo: {', '.join(agents)} on {args.task!r} ({where}, {args.workers} workers), from shipped "
+          f"checkpoints, no training; records in {out}/, board in {out / 'leaderboard'}/", flush=True)
+    for agent in agents:
         config = EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
-                            episodes=args.episodes)
+                            episodes=args.episodes, protocol=args.protocol, split=split)
         if agent in TRAINED_AGENTS:  # the shipped checkpoints only: the demo never trains
-            from sgbench.training.checkpoints import shipped_seeds
-
-            seeds = shipped_seeds(args.task, builder="ground-truth", encoder="scene", agent=agent)
+            seeds = _demo_seeds(args.task, agent, args.protocol)
             if not seeds:
                 print(f"{agent}: no checkpoint shipped for {args.task!r} in baselines/checkpoints/{agent}/; skipped "
                       f"(train one with `sgbench train --agent {agent} --task {args.task}`)")
                 continue
             config = replace(config, encoder="scene", seeds=tuple(seeds))
         evaluate(config, progress=not args.quiet)
-    frame = load_records([out])
-    write_leaderboard(frame, out / "leaderboard")
-    for (version, track, task), table in sorted(leaderboard_tables(frame).items()):
-        print(f"\n{task} ({track} track, protocol v{version}): success rates in %\n")
-        print(markdown_table(table))
+    mine = load_records([out])
+    committed_dir = COMMITTED_RECORDS[1 if args.protocol == 2 else 0] / args.task
+    committed = load_records([committed_dir]) if committed_dir.exists() else mine.iloc[:0]
+    frame = load_records([out] + ([committed_dir] if committed_dir.exists() else []))
+    if split:
+        frame = frame[frame["split"] == split].reset_index(drop=True)
+    tables = leaderboard_tables(frame)
+    write_leaderboard(frame, out / "leaderboard", tables=tables)
+    for (version, track, task), table in sorted(tables.items()):
+        print(f"\n{task} ({track} track, protocol v{version}{', ' + split + ' split' if split else ''}): success "
+              f"rates in %; 'run' says which rows this demo played ('yours = committed': a shipped checkpoint, "
+              f"the committed row's own agent) and which are the committed board's\n")
+        print(markdown_table(table, mine=set(mine["config_hash"]), committed=set(committed["config_hash"])))
     if args.picture:
         info = _render(args.task, out / f"{args.task}.png", 0, None, 256, {})
         print(f"\nscene picture (greedy agent, {_outcome_text(info)}): {out / f'{args.task}.png'}")
@@ -514,11 +536,23 @@ def _cmd_leaderboard(args) -> int:
     if not paths:
         raise ValueError("no records: give record databases or folders (e.g. runs/eval), or leave out --no-committed")
     frame = load_records(paths)
-    for (version, track, task), table in sorted(leaderboard_tables(frame).items()):
-        print(f"\n{task} ({track} track, protocol v{version})\n{markdown_table(table)}")
-    for path in write_leaderboard(frame, args.out):
+    tables = leaderboard_tables(frame)
+    committed = set(frame.loc[frame["source"].map(_is_committed), "config_hash"]) if len(frame) else set()
+    mine = set(frame.loc[~frame["source"].map(_is_committed), "config_hash"]) if len(frame) else set()
+    for (version, track, task), table in sorted(tables.items()):  # the user's rows beside the committed ones
+        print(f"\n{task} ({track} track, protocol v{version})\n"
+              f"{markdown_table(table, mine=mine if committed and mine else None, committed=committed)}")
+    for path in write_leaderboard(frame, args.out, tables=tables):
         print(f"wrote {path}")
     return 0
+
+
+def _is_committed(source: str) -> bool:
+    """Whether a records file is one of the committed boards' (``leaderboard/v*/records/``)."""
+    from sgbench.leaderboard import COMMITTED_RECORDS
+
+    path = Path(source).resolve()
+    return any(path.is_relative_to(root) for root in COMMITTED_RECORDS)
 
 
 def _cmd_robustness(args) -> int:

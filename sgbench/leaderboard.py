@@ -256,7 +256,27 @@ def _seed_aware_cells(r) -> list[str]:
             "" if p != p else f"{p:.2f} [{r['P_gt_none_lo']:.2f}, {r['P_gt_none_hi']:.2f}]"]
 
 
-def markdown_table(table: pd.DataFrame) -> str:
+def markdown_table(table: pd.DataFrame, mine: set | None = None, committed: set | None = None) -> str:
+    """The table in Markdown; with ``mine`` (the config hashes of the user's records), a first column
+    ``run`` says which rows are the user's (``yours``), which the committed records' (``committed``)
+    and which both (``yours = committed``: the same agent files, e.g. a shipped checkpoint)."""
+    text = _markdown_table(table)
+    if mine is None:
+        return text
+    committed = committed or set()
+
+    def mark(config_hash) -> str:
+        h = str(config_hash).removesuffix(PARTIAL_SUFFIX)
+        if h in mine:
+            return "yours = committed" if h in committed else "**yours**"
+        return "committed"
+
+    lines = text.split("\n")
+    marks = ["run", "---"] + [mark(h) for h in table["config_hash"]]
+    return "\n".join(f"|{m}{line}" if i == 1 else f"| {m} {line}" for i, (m, line) in enumerate(zip(marks, lines)))
+
+
+def _markdown_table(table: pd.DataFrame) -> str:
     header = ["agent", "builder", "encoder", "SR@2.0", "SR@2.4", "SR@3.0", "SR (95% CI)", "SR [seed-aware 95%]",
               "IQM", "P(> none)", "seed std",
               "SPL", "collisions", "time-outs", "seeds", "episodes", "budget"]
@@ -329,12 +349,13 @@ def write_paper_comparison(frame: pd.DataFrame, out: Path) -> tuple[list[Path], 
     return [md, csv], text
 
 
-def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path) -> list[Path]:
-    """Write per-table Markdown, CSV and PNG, the records summary and ``README.md``."""
+def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path, tables: dict | None = None) -> list[Path]:
+    """Write per-table Markdown, CSV and PNG, the records summary and ``README.md``; ``tables``: the
+    :func:`leaderboard_tables` of ``frame`` where the caller has them already (they are not made twice)."""
     out = Path(out_dir)
     written: list[Path] = []
     sections = []
-    tables = leaderboard_tables(frame)
+    tables = leaderboard_tables(frame) if tables is None else tables
     for (version, track, task), whole in sorted(tables.items()):
         g_all = frame[(frame["protocol_version"].astype(str) == version) & (frame["track"] == track)
                       & (frame["task"] == task)]
