@@ -207,11 +207,14 @@ def _cmd_bench(args) -> int:
         from sgbench.bench.eval import bench_eval
         from sgbench.evaluate import EvalConfig
 
-        config = EvalConfig(task=args.task, agent=args.agent or "oracle", builder=args.builder,
-                            encoder=args.encoder or "none",
+        from sgbench.agents import AGENTS
+
+        agent = args.agent or "oracle"
+        builder, encoder = _graph_settings(AGENTS.get(agent), agent, args.builder, args.encoder)
+        config = EvalConfig(task=args.task, agent=agent, builder=builder, encoder=encoder,
                             text_encoder=args.text_encoder, track=args.track, checkpoint=args.checkpoint,
                             protocol=args.protocol, split="test" if args.protocol == 2 else None)
-        r = bench_eval(config, episodes=args.episodes)
+        r = bench_eval(config, episodes=args.episodes or 20)
         print(f"sgbench bench eval: {r['task']} / {r['agent']} ({r['track']} track, protocol v{r['protocol']}"
               f"{', ' + r['split'] + ' set' if r['split'] else ''}), {r['episodes']} episodes, "
               f"{r['steps']} steps in {r['wall_s']:.1f} s: {r['episodes_per_s']:.2f} episodes/s, "
@@ -222,7 +225,7 @@ def _cmd_bench(args) -> int:
         from sgbench.registry import parse_options
 
         say = (lambda m: print("  " + m, file=sys.stderr)) if not args.quiet else (lambda m: None)
-        agent = args.agent or "dagger"
+        agent = args.agent or "sac-cirl"  # as sgbench train
         r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
                         text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say, agent=agent,
                         protocol=args.protocol)
@@ -235,6 +238,42 @@ def _cmd_bench(args) -> int:
             print(f"  distillation {d['steps']} steps in {d['seconds']:.0f} s: {d['steps_per_s']:6.1f} steps/s   "
                   f"bare MLP fit {d['bare_steps_per_s']:6.1f} steps/s   ratio {d['ratio']:.2f}")
         return _report_shares(r, args.json)
+    if args.what == "leaderboard":
+        from sgbench.bench.startup import bench_leaderboard
+
+        r = bench_leaderboard(rounds=args.rounds)
+        print(f"sgbench bench leaderboard: the committed rows ({r['episodes']:,} episode records of {r['runs']} runs), "
+              f"median of {r['rounds']} rounds")
+        for part in ("load_s", "tables_s", "write_s", "total_s"):
+            print(f"  {part:9s} {r[part]:7.2f} s")
+        print(f"  bare read of the same databases (gzip + SQLite + pandas) {r['bare_s']:.2f} s; ratio "
+              f"{r['ratio']:.1f}")
+        if args.json:
+            Path(args.json).write_text(json.dumps(r, indent=2))
+        return 0
+    if args.what == "startup":
+        from sgbench.bench.startup import bench_startup
+
+        rows = bench_startup(rounds=args.rounds)
+        print(f"sgbench bench startup: wall time of a fresh process, median of {args.rounds} rounds, against "
+              f"`python -c pass`")
+        for r in rows:
+            print(f"  {r['command']:34s} {r['seconds']:6.2f} s   bare {r['bare_seconds']:5.2f} s   ratio "
+                  f"{r['ratio']:5.1f}")
+        if args.json:
+            Path(args.json).write_text(json.dumps(rows, indent=2))
+        return 0
+    if args.what == "speeds":
+        from sgbench.bench.speeds import SPEEDS_FILE, measure_speeds, write_speeds
+
+        rows = measure_speeds()
+        print(f"{'agent':10s} {'task':14s} {'v':2s} {'train steps/s':>13s} {'distill s':>9s} {'s/episode':>9s}  "
+              f"measured from")
+        for r in rows:
+            print(f"{r.agent:10s} {r.task:14s} {r.protocol:2s} {r.train_steps_per_s or '':>13} {r.distill_s or '':>9} "
+                  f"{r.episode_s or '':>9}  {r.measured_from}")
+        print(f"wrote {write_speeds(rows, Path(args.json) if args.json else SPEEDS_FILE)}")
+        return 0
     raise SystemExit(f"unknown benchmark {args.what!r}")
 
 
@@ -284,10 +323,11 @@ def _build_view_graph(args, builder_name: str, options: dict):
     if args.chair_config is not None and not 0 <= args.chair_config < len(spec.chair_configs):
         raise ValueError(f"--chair-config {args.chair_config}: task {spec.name!r} has "
                          f"{len(spec.chair_configs)} chair configurations")
-    if not 0 <= args.target < len(spec.targets):
+    target = 0 if args.target is None else args.target
+    if not 0 <= target < len(spec.targets):
         raise ValueError(f"--target {args.target}: task {spec.name!r} has {len(spec.targets)} targets")
     chair_config = args.chair_config if args.chair_config is not None else (0 if spec.chair_configs else None)
-    view = SceneView(spec, args.target, chair_config)
+    view = SceneView(spec, target, chair_config)
     text_encoder = make_text_encoder(args.text_encoder)
     builder = make_builder(builder_name, **options)
     return view, build_graph(view, builder, text_encoder, args.text_encoder, seed=args.episode_seed), text_encoder
@@ -532,7 +572,7 @@ def _cmd_leaderboard(args) -> int:
     check_out_folder(args.out)  # before minutes of bootstraps, not after
     paths = list(args.records) or ([Path("runs")] if Path("runs").exists() else [])
     if not args.no_committed:  # the board's own rows, so a new run sits beside them without retraining
-        paths += [p for p in COMMITTED_RECORDS if p.exists()]
+        paths += _committed_paths(load_records(paths) if paths else None)
     if not paths:
         raise ValueError("no records: give record databases or folders (e.g. runs/eval), or leave out --no-committed")
     frame = load_records(paths)
@@ -545,6 +585,18 @@ def _cmd_leaderboard(args) -> int:
     for path in write_leaderboard(frame, args.out, tables=tables):
         print(f"wrote {path}")
     return 0
+
+
+def _committed_paths(mine) -> list[Path]:
+    """The committed records to compile beside the user's ``mine``: those of the protocol versions and
+    tasks that ``mine`` has (their tables are the ones the user's rows are in); all of them without."""
+    from sgbench.leaderboard import COMMITTED_RECORDS
+
+    roots = {"1": COMMITTED_RECORDS[0], "2": COMMITTED_RECORDS[1]}
+    if mine is None or mine.empty:
+        return [p for p in COMMITTED_RECORDS if p.exists()]
+    wanted = {(str(v), str(t)) for v, t in zip(mine["protocol_version"], mine["task"])}
+    return [roots[v] / t for v, t in sorted(wanted) if v in roots and (roots[v] / t).is_dir()]
 
 
 def _is_committed(source: str) -> bool:
@@ -663,7 +715,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def scene_args(p):
         p.add_argument("--task", default="pole", help="a task name (sgbench tasks) or a spec .toml")
-        p.add_argument("--target", type=int, default=0, help="target index")
+        p.add_argument("--target", type=int, default=None, help="target index (None: 0)")
         p.add_argument("--chair-config", type=int, default=None, help="chair configuration (random-chairs)")
         p.add_argument("--episode-seed", type=int, default=0,
                        help="episode seed (the noise of stochastic builders)")
@@ -673,7 +725,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("graph", "draw a builder's scene graph over the map, next to the ground truth")
     scene_args(p)
-    p.add_argument("--builder", default="ground-truth", help="graph builder (sgbench list builders)")
+    p.add_argument("--builder", default=None, help="graph builder (sgbench list builders; None: ground-truth)")
     opts(p, "--builder-opt", "the builder")
     p.add_argument("--out", default="graph.png", help="the picture to write")
     p.add_argument("--ply", default=None, help="also export the fused point cloud to this .ply (perception builder)")
@@ -751,9 +803,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "file.py:attr; None: scene); an error for other agents")
     agent_run_args(p, "runs/eval", "test this trained agent instead of training one", "the --builder's")
     p.add_argument("--protocol", type=int, default=1, choices=[1, 2], help=PROTOCOL_HELP)
-    p.add_argument("--split", default="both", choices=["val", "test", "both"],
-                   help="(protocol 2) val: for choosing settings; test: for reporting, never for choosing; both: "
-                        "val, then test, after one training")
+    p.add_argument("--split", default=None, choices=["val", "test", "both"],
+                   help="(protocol 2) val: for choosing settings; test: for reporting, never for choosing; both "
+                        "(None): val, then test, after one training")
     p.add_argument("--backend", default="local", choices=["local", "ray"], help="where the workers run")
     p.add_argument("--video", type=int, default=0, metavar="K", help="save GIFs of the first K episodes")
     p.set_defaults(func=_cmd_evaluate)
@@ -874,9 +926,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="(eval, train) graph encoder (None: scene for agents that read graphs)")
     p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) what the agent observes")
     p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
-    p.add_argument("--episodes", type=int, default=20, help="(eval) episodes to play")
-    p.add_argument("--records", nargs="*", default=None,
-                   help="(leaderboard) record folders compiled beside the committed rows (None: none)")
+    p.add_argument("--episodes", type=int, default=None, metavar="K", help="(eval) episodes to play (None: 20)")
     opts(p, "--hyper", "the training (train): a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_bench)

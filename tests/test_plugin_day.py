@@ -175,3 +175,57 @@ def test_graph_quality_writes_outside_the_committed_leaderboard_by_default():
 def test_list_shows_no_broken_plugins_here(kind, capsys):
     assert main(["list", kind]) == 0
     assert "BROKEN" not in capsys.readouterr().out
+
+
+ENCODER_FILE = '''
+import torch
+
+from sgbench.encoders import register_encoder
+
+
+@register_encoder("nearest-node")
+class NearestNode(torch.nn.Module):
+    """The node nearest the robot: its centre relative to the robot (2 numbers)."""
+
+    output_dim = 2
+
+    def __init__(self, text_dim):
+        super().__init__()
+
+    def forward(self, nodes, mask, goal, pose):
+        rel = nodes[..., 3:5] - pose[:, None, :2]
+        dist = rel.norm(dim=-1) + (1 - mask) * 1e6
+        return rel[torch.arange(len(rel)), dist.argmin(dim=1)] * mask.amax(dim=1, keepdim=True)
+'''
+
+
+def test_the_researchers_day(tmp_path, monkeypatch, capsys):
+    """A decorator encoder in the user's own file: listed, trained and evaluated on every v2 task (val and
+    test), then on the leaderboard beside the committed rows."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("SGBENCH_PLUGINS", raising=False)
+    (tmp_path / "my_enc.py").write_text(ENCODER_FILE)
+    assert main(["--plugin", "my_enc.py", "list", "encoders"]) == 0
+    assert "nearest-node  The node nearest the robot" in capsys.readouterr().out
+    day = ["evaluate", "--protocol", "2", "--task", "all", "--agent", "dagger", "--encoder", "my_enc.py:NearestNode",
+           "--seeds", "0", "--budget", "60", "--hyper", "learning_starts=20", "--hyper", "distill_steps=5",
+           "--hyper", "distill_net_arch=[8]", "--episodes", "1", "--text-encoder", "hashing", "--out", "runs/mine"]
+    assert main(day) == 0
+    err = capsys.readouterr().err
+    first = err.splitlines()[:2]
+    assert "sgbench evaluate: agent dagger on pole, random-chairs, two-wall" in first[0] and "ETA" in first[1]
+    assert "what will run:" in err and "trains 60 steps" in err and "[6/6] two-wall (test)" in err
+    frame = sqlite3.connect(tmp_path / "runs" / "mine" / "records.sqlite").execute(
+        "SELECT DISTINCT task, split, encoder FROM runs").fetchall()
+    assert {(t, s) for t, s, _ in frame} == {(t, s) for t in ("pole", "random-chairs", "two-wall")
+                                               for s in ("val", "test")}
+    assert {e for _, _, e in frame} == {"my_enc.py:NearestNode"}
+    assert main(day) == 0  # resumable: a second run plays and trains nothing
+    assert "no training" in capsys.readouterr().err
+    assert main(["leaderboard", "runs/mine", "--out", "board"]) == 0
+    out = capsys.readouterr().out
+    for task in ("pole", "random-chairs", "two-wall"):
+        table = out.split(f"\n{task} (state track, protocol v2)\n")[1].split("\n\n")[0]
+        rows = [line for line in table.splitlines() if line.startswith("| ")]
+        assert any(r.startswith("| **yours** | dagger | ground-truth | my_enc.py:NearestNode |") for r in rows)
+        assert any(r.startswith("| committed | dagger | ground-truth | scene |") for r in rows)
