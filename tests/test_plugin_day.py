@@ -227,5 +227,6 @@ def test_the_researchers_day(tmp_path, monkeypatch, capsys):
     for task in ("pole", "random-chairs", "two-wall"):
         table = out.split(f"\n{task} (state track, protocol v2)\n")[1].split("\n\n")[0]
         rows = [line for line in table.splitlines() if line.startswith("| ")]
-        assert any(r.startswith("| **yours** | dagger | ground-truth | my_enc.py:NearestNode |") for r in rows)
+        assert any(r.startswith("| **yours** | dagger (") and "| ground-truth | my_enc.py:NearestNode |" in r
+                   for r in rows), table
         assert any(r.startswith("| committed | dagger | ground-truth | scene |") for r in rows)

@@ -125,3 +125,18 @@ def test_python_api_example_runs(tmp_path, monkeypatch, capsys):
     out = capsys.readouterr().out
     assert "SPL" in out and "| oracle | - | - |" in out
     assert (tmp_path / "runs" / "api" / "records.sqlite").exists()
+
+
+def test_the_days_commands_parse_as_written():
+    """Every command of the README's day parses (tests/test_plugin_day.py runs the day itself, small)."""
+    import shlex
+
+    from sgbench.cli import build_parser, parse_args
+
+    block = re.search(r"<!-- example: the day.*?```bash\n(.*?)```", README.read_text(), re.S).group(1)
+    commands = [shlex.split(c.split("#")[0].strip()) for c in block.replace("\\\n", " ").splitlines() if c.strip()]
+    assert [c[0] for c in commands] == [".venv/bin/sgbench"] * 3
+    for argv in commands:
+        args = parse_args(build_parser(), argv[1:])
+        assert callable(args.func)
+    assert "my_enc.py:NearestNode" in block and "class NearestNode" in _block("<!-- example: custom-encoder")
