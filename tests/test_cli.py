@@ -210,3 +210,13 @@ def test_an_encoder_for_an_agent_that_reads_no_graph_is_one_error(tmp_path, caps
     err = capsys.readouterr().err
     assert "agent 'oracle' reads no scene graph, so --encoder would be ignored" in err
     assert len(err.strip().splitlines()) <= 2 and "Traceback" not in err and not out.exists()
+
+
+def test_bench_startup_times_the_cli_against_a_bare_python(tmp_path, capsys):
+    path = tmp_path / "startup.json"
+    assert main(["bench", "startup", "--rounds", "1", "--json", str(path)]) == 0
+    rows = json.loads(path.read_text())
+    assert {r["command"] for r in rows} >= {"sgbench --help", "sgbench list encoders"}
+    for r in rows:
+        assert r["seconds"] > 0 and r["ratio"] == pytest.approx(r["seconds"] / r["bare_seconds"])
+    assert "python -c pass" in capsys.readouterr().out
