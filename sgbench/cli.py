@@ -511,15 +511,21 @@ def _cmd_evaluate(args) -> int:
         jobs.append((replace(_eval_config(args, task, None, agent_cls), split=splits[0]), splits))
     budgets = {c.task: (c.budget if c.budget is not None else (int(agent_cls.standard_budget(c.task)) if trainable
                                                                 else 0)) for c, _ in jobs}
-    sizes = {c.task: len(load_episode_set(c.task, protocol=str(2 if s[0] else 1), split=s[0]))
-             for c, s in jobs}
+    from sgbench.evaluate import check_config, evaluate
+
+    try:
+        sizes = {c.task: len(load_episode_set(c.task, protocol=str(2 if s[0] else 1), split=s[0]))
+                 for c, s in jobs}
+    except Exception:
+        for config, _ in jobs:  # the full check says what is wrong, in the protocol's own words
+            check_config(config)
+        raise
     quick = plan_runs(jobs, trainable, budgets, sizes, full=False)
     steps = sum(len(r.splits) for r in quick)
     progress = Progress(steps, total_seconds(quick, RUN_SETUP_S), enabled=not args.quiet, start=_STARTED)
     progress.say(f"[0/{steps}] planning {len(quick)} runs x their splits (a first estimate)")
-    from sgbench.evaluate import check_config, evaluate
-
-    check_config(jobs[0][0])  # names, plugins, options and --out before anything is trained or written
+    for config, _ in jobs:  # names, plugins, options and --out before anything is trained or written
+        check_config(config)
     runs = plan_runs(jobs, trainable, budgets, sizes, full=True)
     say("what will run:")
     for line in describe_plan(runs, RUN_SETUP_S):
