@@ -127,7 +127,9 @@ def _with_options(name: str, options) -> str:
     return f"{name} ({', '.join(f'{k}={json.dumps(v)}' for k, v in sorted(options.items()))})"
 
 
-def _row(g: pd.DataFrame) -> dict:
+def _row(g: pd.DataFrame, coverage: dict | None = None) -> dict:
+    """One board row from one configuration's records; ``coverage``: :func:`_coverage` of all its
+    records where ``g`` holds the scored ones only."""
     k, n = int(g["success"].sum()), len(g)
     lo, hi = wilson_interval(k, n)
     per_seed = g.groupby("seed")["success"].mean()
@@ -144,7 +146,8 @@ def _row(g: pd.DataFrame) -> dict:
     row.update(SR=k / n, SR_lo=lo, SR_hi=hi, SR_seed_std=per_seed.std(ddof=1) if len(per_seed) > 1 else float("nan"),
                SPL=g["spl"].mean(), collisions=g["collision"].mean(), time_outs=g["time_out"].mean(),
                seeds=int(g["seed"].nunique()), episodes=n, budget=budget, standard_budget=std,
-               nonstandard_budget=budget != std, uncommitted=_uncommitted(g), **_coverage(g))
+               nonstandard_budget=budget != std, uncommitted=_uncommitted(g),
+               **(_coverage(g) if coverage is None else coverage))
     return row
 
 
@@ -200,9 +203,13 @@ def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.Dat
     if frame.empty:
         return tables
     for (version, track, task), g in frame.groupby(["protocol_version", "track", "task"]):
-        g = _partial_seeds_apart(scored_records(g, str(version), str(task)))
+        g = _partial_seeds_apart(g)  # a seed's coverage is of the whole set, scored or not
+        coverage = {key: _coverage(c) for key, c in g.groupby([split_labels(g), "config_hash"])}
+        g = scored_records(g, str(version), str(task))
+        if g.empty:
+            continue
         # one row per (split, configuration): val and test never pool, rank or compare (v1: no split)
-        table = pd.DataFrame([dict(_row(c), split=split, config_hash=config)
+        table = pd.DataFrame([dict(_row(c, coverage[(split, config)]), split=split, config_hash=config)
                               for (split, config), c in g.groupby([split_labels(g), "config_hash"])])
         table = table.join(seed_aware_columns(g, table))
         table = table.join(floor_columns(table)).assign(_split=lambda t: split_rank(t["split"]))
