@@ -52,18 +52,21 @@ set of the settings ``scripts/tune-reference.sh`` plays (never chosen on test)."
 COMMITTED_V2 = Path(__file__).resolve().parents[1] / "leaderboard" / "v2" / "records"
 
 
-def episode_validity(task: str, split: str = "test") -> pd.DataFrame:
-    """Per episode of ``task``'s v2 ``split`` set: id, layout, distance, ``scored``, ``ambiguous``, ``blocked``."""
+def episode_validity(task: str, split: str = "test", episodes: int | None = None) -> pd.DataFrame:
+    """Per episode of ``task``'s v2 ``split`` set (``episodes``: its representative subset of that many):
+    id, layout, distance, ``scored``, ``ambiguous``, ``blocked``."""
     from sgbench.agents.prior_goal import goal_prior
-    from sgbench.protocol import is_scored, load_episode_set
+    from sgbench.protocol import is_scored, load_episode_set, representative_subset
     from sgbench.sim.layouts import blocked_by_chairs, make_layout
     from sgbench.sim.tasks import get_task_spec
 
     spec = get_task_spec(task, 2)
-    episodes = load_episode_set(spec.name, protocol="2", split=split).episodes
+    played = load_episode_set(spec.name, protocol="2", split=split).episodes
+    if episodes is not None:
+        played = representative_subset(played, episodes)
     prior = goal_prior(spec)
     rows = []
-    for ep in episodes:
+    for ep in played:
         layout = make_layout(spec, ep.layout)
         target = layout.targets[ep.target_index]
         gx, gy, _ = prior[target.command]
@@ -125,13 +128,7 @@ def measure_validity(task: str, split: str = "test", records: str | Path = "runs
     spec = get_task_spec(task, 2)
     if not spec.has_layouts:
         raise ValueError(f"task {task!r}: validity is measured on protocol-2 tasks (with layouts)")
-    per_episode = episode_validity(spec.name, split)
-    if episodes is not None:
-        from sgbench.protocol import load_episode_set, representative_subset
-
-        subset = {e.id for e in representative_subset(load_episode_set(spec.name, protocol="2", split=split).episodes,
-                                                      episodes)}
-        per_episode = per_episode[per_episode["episode_id"].isin(subset)]
+    per_episode = episode_validity(spec.name, split, episodes)
     scored = per_episode[per_episode["scored"]]
     summary = dict(task=spec.name, split=split, episodes=len(per_episode), scored=len(scored),
                    layouts=int(per_episode["layout"].nunique()), ambiguous=float(scored["ambiguous"].mean()),
