@@ -4,7 +4,7 @@
 #   bash scripts/tune-reference.sh        # every setting below on every task's val set, resumable
 #
 # Plays each (agent, setting) on the v2 val set of each task into runs/tune-reference/<task>/<name>/,
-# then prints the scored-episode SR per setting (`sgbench validity --tuning` reads the same records).
+# then writes leaderboard/v2/reference-tuning.md (the scored-episode val SR of every setting, the chosen one marked).
 # The best setting of each agent on a task's val set is the one `sgbench validity` plays on its test set.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,3 +33,4 @@ for task in $TASKS; do
       --out "$OUT/$task/$name" --quiet >"$OUT/$task.$name.log" 2>&1 || { echo "  failed: $OUT/$task.$name.log"; exit 1; }
   done
 done
+"${PYTHON:-.venv/bin/python}" scripts/tune_reference_table.py --records "$OUT" --out leaderboard/v2/reference-tuning.md

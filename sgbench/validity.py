@@ -43,12 +43,13 @@ KNOWS = {"spin": "pose", "sweep": "pose", "prior-search": "pose, command, train 
          "prior-goal": "pose, command, train layouts, floor plan", "oracle": "floor plan, target (ceiling)"}
 """What each reference agent sees beyond its velocity (none sees the graph)."""
 REFERENCE_SETTINGS: dict[str, dict[str, dict]] = {
-    "pole": {"sweep": {"leg": 0.5}, "prior-search": {"points": 2}},
-    "two-wall": {"sweep": {"leg": 0.5}, "prior-search": {"points": 2}},
-    "random-chairs": {"sweep": {"leg": 0.5}, "prior-search": {"points": 2}},
+    "pole": {"sweep": {"leg": 1.0}, "prior-search": {"points": 3, "speed": 1.0}},
+    "two-wall": {"sweep": {"leg": 0.5}, "prior-search": {"points": 1}},
+    "random-chairs": {"sweep": {"leg": 0.5}, "prior-search": {"points": 3}},
 }
 """Per task, the options of the reference agents that have any: each the best on the task's **val**
-set of the settings ``scripts/tune-reference.sh`` plays (never chosen on test)."""
+set of the settings ``scripts/tune-reference.sh`` plays, ties to fewer points, then the default speed
+(never chosen on test; the table: ``leaderboard/v2/reference-tuning.md``)."""
 COMMITTED_V2 = Path(__file__).resolve().parents[1] / "leaderboard" / "v2" / "records"
 
 
