@@ -162,6 +162,30 @@ def test_truncated_checkpoint_with_workers_is_refused_before_a_run_row(capsys, t
     assert not out.exists()
 
 
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_corrupted_checkpoint_bytes_are_refused_before_a_run_row(capsys, tmp_path, workers):
+    """Bytes changed inside a deflated member (the length is whole): zlib fails, not the zip's directory."""
+    ckpt = tmp_path / "ckpt" / "model.zip"
+    ckpt.parent.mkdir()
+    import random
+    import zipfile
+    import zlib
+
+    whole = bytearray((SHIPPED / "model.zip").read_bytes())
+    with zipfile.ZipFile(SHIPPED / "model.zip") as archive:
+        start = archive.getinfo("policy.pth").header_offset + 100  # inside the deflated weights
+    rng = random.Random(0)
+    whole[start:start + 256] = bytes(rng.randrange(256) for _ in range(256))
+    ckpt.write_bytes(bytes(whole))
+    with pytest.raises(zlib.error), zipfile.ZipFile(ckpt) as archive:  # the fault of the case: zlib's, not the zip's
+        archive.testzip()
+    shutil.copy(SHIPPED / "model.json", ckpt.parent / "model.json")
+    out = tmp_path / "out"
+    refused(capsys, evaluate(out, "--encoder", "scene", "--checkpoint", str(ckpt), "--workers", workers,
+                             agent="dagger"), str(ckpt), "truncated or corrupt", "--retrain")
+    assert not out.exists()
+
+
 def test_bad_sidecar_names_its_file(capsys, tmp_path):
     ckpt = tmp_path / "ckpt" / "model.zip"
     ckpt.parent.mkdir()

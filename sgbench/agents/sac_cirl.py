@@ -156,19 +156,10 @@ class SacAgent:
 
     @classmethod
     def check_checkpoint(cls, path, config) -> None:
-        from sgbench.training.checkpoints import check_identity, read_sidecar
-
-        import zipfile
+        from sgbench.training.checkpoints import check_archive, check_identity, read_sidecar
 
         meta = read_sidecar(path)
-        try:
-            with zipfile.ZipFile(path) as archive:
-                bad = archive.testzip()
-        except (zipfile.BadZipFile, OSError) as exc:
-            bad = f"{type(exc).__name__}: {exc}"
-        if bad is not None:
-            raise ValueError(f"checkpoint {path} is truncated or corrupt ({bad}); train it again (--retrain) or "
-                             f"give another --checkpoint")
+        check_archive(path)
         check_identity(meta, _settings(config, 0, None, ".", cls.name).identity(), f"checkpoint {path}")
 
     def reset(self, obs, info) -> None:

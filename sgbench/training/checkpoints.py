@@ -82,6 +82,28 @@ def checkpoint_agent(meta: dict) -> str | None:
     return agent
 
 
+def check_archive(checkpoint: str | Path) -> None:
+    """Refuse a checkpoint whose zip is truncated or whose bytes are corrupt, before anything is
+    written: every member is read back and checked against its CRC (a deflated member whose bytes
+    were changed fails inside zlib, a stored one on its CRC).
+
+    :raises ValueError: one line naming the file and what to do.
+    """
+    import zipfile
+    import zlib
+
+    try:
+        with zipfile.ZipFile(checkpoint) as archive:
+            bad = archive.testzip()
+        if bad is not None:
+            bad = f"member {bad!r} fails its CRC check"
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, NotImplementedError) as exc:
+        bad = f"{type(exc).__name__}: {exc}"
+    if bad is not None:
+        raise ValueError(f"checkpoint {checkpoint} is truncated or corrupt ({bad}); train it again (--retrain) or "
+                         f"give another --checkpoint")
+
+
 def check_identity(meta: dict, expected: dict, where: str) -> None:
     if "agent" in expected and checkpoint_agent(meta) != expected["agent"]:
         raise ValueError(f"{where} was trained by agent {checkpoint_agent(meta)!r}, not {expected['agent']!r}: "
