@@ -51,11 +51,78 @@ def open_records(path: str | Path):
             except (OSError, EOFError) as exc:
                 raise ProtocolError(f"{path}: not a gzip-compressed records database ({exc}); leave it out") from None
             path = plain
-        conn = sqlite3.connect(path)
-        try:
+        with _read_only_connection(path) as conn:
             yield conn
-        finally:
+
+
+@contextmanager
+def _read_only_connection(path: Path):
+    """A connection that only reads ``path``, wherever it lies: a read-only mount or folder included.
+
+    SQLite opens a WAL database for reading only where it may create its ``-shm`` index beside it;
+    where it may not (a read-only location), a database with no pending write-ahead log is opened
+    ``immutable`` (read as it lies, nothing created), and one with a log is read from a copy of both
+    files (its last records are in the log)."""
+    uri = path.resolve().as_uri()
+    conn = sqlite3.connect(f"{uri}?mode=ro", uri=True)
+    try:
+        try:
+            conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError:
+            if not (path.is_file() and os.access(path, os.R_OK)) or os.access(path.parent, os.W_OK):
+                raise  # not a matter of a read-only location: said as it is
             conn.close()
+            wal = path.with_name(path.name + "-wal")
+            if wal.exists() and wal.stat().st_size > 0:
+                with tempfile.TemporaryDirectory(prefix="sgbench-records-") as tmp:
+                    import shutil
+
+                    copy = Path(tmp) / path.name
+                    shutil.copyfile(path, copy)
+                    shutil.copyfile(wal, copy.with_name(copy.name + "-wal"))
+                    with _read_only_connection(copy) as inner:
+                        yield inner
+                return
+            conn = sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True)
+        yield conn
+    finally:
+        conn.close()
+
+
+def check_board_fit(frame: pd.DataFrame, meta_version: str | None, source) -> None:
+    """Refuse (:class:`ProtocolError`, one line) records of ``source`` that would land on a board not
+    theirs: a run of another protocol than its database's (``meta``), a protocol-2 run without a val or
+    test split, a protocol-1 run with one, or episodes of the other protocol (v2's carry a layout id,
+    v1's none) under a run."""
+    from sgbench.protocol import EVAL_SPLITS
+
+    if frame.empty:
+        return
+    runs = frame.drop_duplicates("run_id")
+    versions = runs["protocol_version"].astype(str)
+    split = runs["split"] if "split" in runs else pd.Series(None, index=runs.index, dtype=object)
+    layout = frame["layout"] if "layout" in frame else pd.Series(None, index=frame.index, dtype=object)
+    leave_out = "leave this database out (or record the run again with `sgbench evaluate` into a folder of its own)"
+    for r, version, sp in zip(runs.itertuples(), versions, split):
+        sp = None if pd.isna(sp) else str(sp)
+        if meta_version is not None and version != str(meta_version):
+            raise ProtocolError(f"{source}: run {r.run_id} says protocol v{version}, but the database holds "
+                                f"protocol v{meta_version}'s records (its meta row): it would land on the wrong "
+                                f"board; {leave_out}")
+        if version == "1" and sp is not None:
+            raise ProtocolError(f"{source}: run {r.run_id} is a protocol-v1 run with split {sp!r}, but v1 has no "
+                                f"splits: it would land on the wrong board; {leave_out}")
+        if version != "1" and sp not in EVAL_SPLITS:
+            raise ProtocolError(f"{source}: run {r.run_id} is a protocol-v{version} run with "
+                                f"{'no split' if sp is None else f'split {sp!r}'} (v{version}'s boards are "
+                                f"{' and '.join(EVAL_SPLITS)}): it would land on no board of its own; {leave_out}")
+    mixed = frame[(frame["protocol_version"].astype(str) == "1") != layout.isna()]
+    if not mixed.empty:
+        r = mixed.iloc[0]
+        has = "a layout id (protocol v2's)" if pd.notna(r["layout"]) else "no layout id (protocol v1's)"
+        raise ProtocolError(f"{source}: episode {r['episode_id']} of run {r['run_id']} (protocol "
+                            f"v{r['protocol_version']}) has {has}: another protocol's episode under this run; "
+                            f"{leave_out}")
 
 
 def load_records(paths: list[str | Path]) -> pd.DataFrame:
@@ -76,9 +143,11 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
         try:
             with open_records(f) as conn:
                 df = pd.read_sql_query("SELECT * FROM episodes JOIN runs USING (run_id)", conn)
+                meta = conn.execute("SELECT value FROM meta WHERE key='protocol_version'").fetchone()
         except (sqlite3.Error, pd.errors.DatabaseError) as exc:
             raise ProtocolError(f"{f}: not a sgbench record database ({exc}); give records.sqlite files or folders "
                                 f"that hold them (leave this one out)") from None
+        check_board_fit(df, None if meta is None else meta[0], f)
         df["source"] = str(f)
         frames.append(df)
     if not frames:

@@ -442,6 +442,67 @@ def test_leaderboard_on_a_corrupt_database_or_a_csv(capsys, tmp_path):
     assert not board.exists()
 
 
+@pytest.fixture
+def read_only_copy(tmp_path):
+    """``copy(folder)``: the folder's files in a location no one may write (a tmpfs remounted read-only as
+    root, else modes 0o444/0o555), as a records database on a read-only mount is."""
+    mounted = []
+
+    def copy(folder: Path) -> Path:
+        where = tmp_path / f"ro-{len(mounted)}"
+        root = os.geteuid() == 0
+        if root and not _mount_tmpfs(where, "size=8m"):
+            pytest.skip("root without mount: cannot make a read-only folder")
+        mounted.append(where)
+        shutil.copytree(folder, where, dirs_exist_ok=True)
+        if root:
+            assert subprocess.run(["mount", "-o", "remount,ro", str(where)], capture_output=True).returncode == 0
+        else:
+            for f in files_under(where):
+                f.chmod(0o444)
+            where.chmod(0o555)
+        return where
+
+    yield copy
+    for where in mounted:
+        if os.geteuid() == 0:
+            subprocess.run(["umount", "-l", str(where)], capture_output=True)
+        else:
+            where.chmod(0o755)
+
+
+def test_leaderboard_reads_a_valid_database_on_a_read_only_mount(capsys, tmp_path, read_only_copy):
+    assert main(evaluate(tmp_path / "records", "--episodes", "2")) == 0
+    ro = read_only_copy(tmp_path / "records")
+    before = {f.name: f.read_bytes() for f in files_under(ro)}
+    with pytest.raises(OSError):  # truly read-only
+        (ro / "probe").write_text("x")
+    board = tmp_path / "board"
+    assert main(["leaderboard", str(ro), "--no-committed", "--out", str(board)]) == 0, capsys.readouterr().err
+    assert "| random | - | - |" in (board / "pole-state-v1.md").read_text()
+    assert {f.name: f.read_bytes() for f in files_under(ro)} == before
+
+
+@pytest.mark.parametrize("edit, fragments", [
+    ("UPDATE meta SET value='2'", ["says protocol v1", "holds protocol v2's records", "leave this database out"]),
+    ("UPDATE meta SET value='2'; UPDATE runs SET protocol_version='2'",
+     ["protocol-v2 run with no split", "leave this database out"]),
+    ("UPDATE runs SET split='test'", ["protocol-v1 run with split 'test'", "v1 has no splits"]),
+    ("UPDATE meta SET value='2'; UPDATE runs SET protocol_version='2', split='test'",
+     ["has no layout id (protocol v1's)", "another protocol's episode"]),
+])
+def test_leaderboard_refuses_records_of_another_protocol_or_split(capsys, tmp_path, edit, fragments):
+    """A database whose meta, runs, splits and episodes disagree on the protocol: never a board of the wrong one."""
+    out = tmp_path / "records"
+    assert main(evaluate(out, "--episodes", "1")) == 0
+    with sqlite3.connect(out / "records.sqlite") as conn:
+        conn.executescript(edit)
+    board = tmp_path / "board"
+    refused(capsys, ["leaderboard", str(out), "--no-committed", "--out", str(board)], str(out / "records.sqlite"),
+            *fragments)
+    assert not board.exists()
+
+
 def test_leaderboard_numbers_do_not_depend_on_record_order(tmp_path):
     import numpy as np
 
