@@ -240,6 +240,8 @@ class RecordStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.check(self.path, self.protocol_version)
         _create_atomically(self.path, self.protocol_version)  # a kill at any moment leaves no database, or a whole one
+        self._pending: dict[str, RunInfo] = {}
+        """Runs taken by :meth:`ensure_run` whose row waits for their first record."""
         self.conn = sqlite3.connect(self.path, timeout=60.0)
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
@@ -309,7 +311,9 @@ class RecordStore:
         self.close()
 
     def ensure_run(self, run: RunInfo) -> None:
-        """Add ``run`` if it is new. An existing run continues only with the same checkpoint file.
+        """Take ``run`` as the run of the records to come. An existing run continues only with the
+        same checkpoint file; a new one is written with its first episode record (:meth:`add`, in
+        one transaction), so a run that fails before its first episode leaves no run row.
 
         The run id is the configuration and seed, so a retrained or re-distilled checkpoint of
         the same settings (or of a changed ``baselines/`` standard) has the same id; its
@@ -317,6 +321,14 @@ class RecordStore:
         writing anything. A run without episodes yet, or recorded before the guard (no
         hash), takes this checkpoint's.
         """
+        if self.conn.execute("SELECT 1 FROM runs WHERE run_id=?", (run.run_id,)).fetchone() is None:
+            self._pending[run.run_id] = run
+            return
+        with self.conn:  # one transaction: a concurrent evaluate of the same run inserts it once
+            self._write_run(run)
+
+    def _write_run(self, run: RunInfo) -> None:
+        """Insert ``run`` unless it is there, or bring its row up to date; inside a transaction."""
         values = asdict(run)
         values.update(run_id=run.run_id, config_hash=run.config_hash, created_at=time.time())
         for k in ("builder_options", "encoder_options", "agent_options"):
@@ -324,22 +336,21 @@ class RecordStore:
         cols = ", ".join(values)
         marks = ", ".join(f":{k}" for k in values)
         values["plugins"] = json.dumps(values["plugins"], sort_keys=True)
-        with self.conn:  # one transaction: a concurrent evaluate of the same run inserts it once
-            self.conn.execute(f"INSERT OR IGNORE INTO runs ({cols}) VALUES ({marks})", values)
-            old_path, old_hash, old_plugins = self.conn.execute(
-                "SELECT checkpoint, checkpoint_sha256, plugins FROM runs WHERE run_id=?", (run.run_id,)).fetchone()
-            n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
-            self._refuse_mixing(run, old_path, old_hash, old_plugins, n)
-            if n == 0:  # no episode yet: the run is this checkpoint's and these plugins'
-                self.conn.execute("UPDATE runs SET checkpoint=?, checkpoint_sha256=?, plugins=? WHERE run_id=?",
-                                  (run.checkpoint, run.checkpoint_sha256, values["plugins"], run.run_id))
-            elif old_hash is None and run.checkpoint_sha256 is not None:
-                self.conn.execute("UPDATE runs SET checkpoint_sha256=? WHERE run_id=?",
-                                  (run.checkpoint_sha256, run.run_id))
-            if n > 0 and old_plugins is None:  # recorded before plugins were kept: adopts these
-                self.conn.execute("UPDATE runs SET plugins=? WHERE run_id=?", (values["plugins"], run.run_id))
-            self.conn.execute("UPDATE runs SET set_size=? WHERE run_id=? AND (set_size IS NULL OR set_size=0)",
-                              (run.set_size, run.run_id))
+        self.conn.execute(f"INSERT OR IGNORE INTO runs ({cols}) VALUES ({marks})", values)
+        old_path, old_hash, old_plugins = self.conn.execute(
+            "SELECT checkpoint, checkpoint_sha256, plugins FROM runs WHERE run_id=?", (run.run_id,)).fetchone()
+        n = self.conn.execute("SELECT COUNT(*) FROM episodes WHERE run_id=?", (run.run_id,)).fetchone()[0]
+        self._refuse_mixing(run, old_path, old_hash, old_plugins, n)
+        if n == 0:  # no episode yet: the run is this checkpoint's and these plugins'
+            self.conn.execute("UPDATE runs SET checkpoint=?, checkpoint_sha256=?, plugins=? WHERE run_id=?",
+                              (run.checkpoint, run.checkpoint_sha256, values["plugins"], run.run_id))
+        elif old_hash is None and run.checkpoint_sha256 is not None:
+            self.conn.execute("UPDATE runs SET checkpoint_sha256=? WHERE run_id=?",
+                              (run.checkpoint_sha256, run.run_id))
+        if n > 0 and old_plugins is None:  # recorded before plugins were kept: adopts these
+            self.conn.execute("UPDATE runs SET plugins=? WHERE run_id=?", (values["plugins"], run.run_id))
+        self.conn.execute("UPDATE runs SET set_size=? WHERE run_id=? AND (set_size IS NULL OR set_size=0)",
+                          (run.set_size, run.run_id))
 
     def _refuse_mixing(self, run: RunInfo, old_path, old_hash, old_plugins, n: int) -> None:
         if n == 0:
@@ -377,9 +388,13 @@ class RecordStore:
             values[k] = int(values[k])
         cols = ", ".join(values)
         marks = ", ".join(f":{k}" for k in values)
+        pending = self._pending.get(run_id)
         try:
-            with self.conn:
+            with self.conn:  # a new run's row comes with its first record
+                if pending is not None:
+                    self._write_run(pending)
                 cur = self.conn.execute(f"INSERT OR IGNORE INTO episodes ({cols}) VALUES ({marks})", values)
+            self._pending.pop(run_id, None)
         except sqlite3.OperationalError as exc:  # a full disk: say where (the records before it are committed)
             if getattr(exc, "sqlite_errorcode", None) == sqlite3.SQLITE_FULL or "disk is full" in str(exc):
                 import errno

@@ -237,7 +237,7 @@ class GraphPolicy:
     refused(capsys, evaluate(out, "--encoder", "nan_encoder_eval:NanOnRealGraphs", "--episodes", "2",
                              agent="graph_policy:GraphPolicy"),
             "graph encoder 'nan_encoder_eval:NanOnRealGraphs'", "NaN/inf", "on a real graph", "(in episode pole-")
-    assert counts(out / "records.sqlite")[1] == 0  # no episode record: nothing a rerun takes for progress
+    assert counts(out / "records.sqlite") == (0, 0)  # no episode record, no run row of 0 episodes
 
 
 # ---------------------------------------------------------------------------- plugins
