@@ -205,10 +205,17 @@ def _generate_v2(task: str, seed: int | None, levels, split: str) -> EpisodeSet:
 
 
 def episode_set_path(task: str, protocol: str = PROTOCOL_VERSION, split: str | None = None) -> Path:
-    """v1: ``tasks/<task>.episodes.json``; v2: ``tasks/v2/<task>.<split>.episodes.json``."""
+    """Where a task's episode set lies. A task name: v1 ``tasks/<task>.episodes.json``, v2
+    ``tasks/v2/<task>.<split>.episodes.json``. A spec file (``path/to/my.toml``): beside it,
+    ``path/to/my.episodes.json`` (v1) or ``path/to/my.<split>.episodes.json`` (v2)."""
+    if str(task).endswith(".toml"):
+        spec = Path(task)
+        folder, stem = spec.parent, spec.stem
+    else:
+        folder, stem = (TASKS_DIR / "v2" if str(protocol) == PROTOCOL_V2 else TASKS_DIR), str(task)
     if str(protocol) == PROTOCOL_V2:
-        return TASKS_DIR / "v2" / f"{task}.{split}.episodes.json"
-    return TASKS_DIR / f"{task}.episodes.json"
+        return folder / f"{stem}.{split}.episodes.json"
+    return folder / f"{stem}.episodes.json"
 
 
 def write_episode_set(episode_set: EpisodeSet, path: Path | None = None) -> Path:
@@ -220,17 +227,30 @@ def write_episode_set(episode_set: EpisodeSet, path: Path | None = None) -> Path
     return path
 
 
+def _set_owner(task: str, spec, protocol: str) -> str:
+    """What names a task's episode set (:func:`episode_set_path`): a spec file's own path (its set lies
+    beside it), unless it is a built-in task's spec word for word (then the built-in's name)."""
+    if not str(task).endswith(".toml"):
+        return spec.name
+    from sgbench.sim.tasks import BUILTIN_TASKS
+
+    if spec.name in BUILTIN_TASKS and get_task_spec(spec.name, int(protocol)).content_hash == spec.content_hash:
+        return spec.name
+    return str(task)
+
+
 def load_episode_set(task: str, path: Path | None = None, protocol: str = PROTOCOL_VERSION,
                      split: str | None = None) -> EpisodeSet:
     """Load and check a task's committed episode set against the protocol and the spec."""
     protocol = str(protocol)
     split = check_split(protocol, split)
     spec = get_task_spec(task, int(protocol))
-    path = Path(path) if path else episode_set_path(spec.name, protocol, split)
+    named = _set_owner(task, spec, protocol)
+    path = Path(path) if path else episode_set_path(named, protocol, split)
     flags = f" --protocol 2 --split {split}" if split else ""
     if not path.exists():
         raise ProtocolError(f"{path}: no episode set for task {spec.name!r}; make one with "
-                            f"`sgbench episodes --task {spec.name}{flags}`")
+                            f"`sgbench episodes --task {named}{flags}`")
     data = json.loads(path.read_text())
     if data.get("protocol_version") != protocol:
         raise ProtocolError(f"{path}: episode set of protocol version {data.get('protocol_version')!r}, "
@@ -239,7 +259,7 @@ def load_episode_set(task: str, path: Path | None = None, protocol: str = PROTOC
         raise ProtocolError(f"{path}: an episode set of split {data.get('split')!r}, expected {split!r}")
     if data.get("task_spec_hash") != spec.content_hash:
         raise ProtocolError(f"{path}: made for another version of the task spec (hash {data.get('task_spec_hash')}, "
-                            f"spec now {spec.content_hash}); regenerate it with `sgbench episodes --task {spec.name}"
+                            f"spec now {spec.content_hash}); regenerate it with `sgbench episodes --task {named}"
                             f"{flags}` and bump the protocol version")
     episodes = tuple(Episode(**{**e, "start_pose": tuple(e["start_pose"])}) for e in data["episodes"])
     return EpisodeSet(data["task"], data["protocol_version"], data["task_spec_hash"], data["generator_seed"],

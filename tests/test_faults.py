@@ -356,6 +356,7 @@ def test_a_foreign_file_in_place_of_the_database_is_refused(capsys, tmp_path):
 # ---------------------------------------------------------------------------- task specs
 def _spec(tmp_path: Path, name: str, edit) -> Path:
     path = tmp_path / name
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(edit((REPO / "tasks" / "pole.toml").read_text()))
     return path
 
@@ -367,6 +368,25 @@ def test_a_spec_under_a_builtin_name_with_other_content_is_refused(capsys, tmp_p
                      "--out", str(out), "--quiet"], str(spec), "names the built-in task 'pole'",
             "a name of its own")
     assert not out.exists()
+
+
+def test_a_spec_under_its_own_name_works_end_to_end_by_the_advice_printed(capsys, tmp_path):
+    """No episode set yet: the advice is a command that works, writes the set beside the spec, and evaluate finds it."""
+    import shlex
+
+    spec = _spec(tmp_path / "specs", "my.toml", lambda t: t.replace('name = "pole"', 'name = "my-pole"', 1))
+    shipped = sorted((REPO / "tasks").rglob("*"))
+    out = tmp_path / "out"
+    argv = ["evaluate", "--agent", "random", "--task", str(spec), "--text-encoder", "hashing", "--episodes", "2",
+            "--out", str(out), "--quiet"]
+    line = refused(capsys, argv, "no episode set for task 'my-pole'", f"sgbench episodes --task {spec}")
+    assert not out.exists()
+    advice = line.split("`")[1]
+    assert main(shlex.split(advice)[1:]) == 0, capsys.readouterr().err
+    assert (spec.parent / "my.episodes.json").exists()  # beside the spec, not in the project's tasks/
+    assert sorted((REPO / "tasks").rglob("*")) == shipped
+    assert main(argv) == 0, capsys.readouterr().err
+    assert counts(out / "records.sqlite") == (1, 2)
 
 
 @pytest.mark.parametrize("edit, field", [
