@@ -11,14 +11,14 @@ from sgbench.text import DEFAULT_TEXT_ENCODER
 
 
 def _cmd_tasks(args) -> int:
-    from sgbench.sim.registration import maniskill_id
+    from sgbench.sim.registration import gymnasium_id, maniskill_id
     from sgbench.sim.tasks import TASKS, get_task_spec
 
     rows = []
     for entry in TASKS.entries():
         spec = get_task_spec(entry.name)
         configs = len(spec.chair_configs) or 1
-        rows.append((entry.name, spec.env_id, maniskill_id(entry.name), str(len(spec.targets)), str(configs),
+        rows.append((entry.name, gymnasium_id(entry.name), maniskill_id(entry.name), str(len(spec.targets)), str(configs),
                      entry.description))
     header = ("task", "gymnasium id", "maniskill id", "targets", "configs", "description")
     widths = [max(len(r[i]) for r in rows + [header]) for i in range(5)]

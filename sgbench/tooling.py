@@ -3,9 +3,10 @@
 ::
 
     python -m sgbench.tooling hook install|remove|status   # the startup hook (sgbench.autoregister)
-    python -m sgbench.tooling check [--ids SGBench-Pole-v0,...] [--sim-backend physx_cpu] [--obs-mode state] [--steps 5]
+    python -m sgbench.tooling check [--ids SGBench-Pole-Paper-v0,...] [--sim-backend physx_cpu] [--obs-mode state] [--steps 5]
 
-``check`` makes each ManiSkill id with ``gym.make`` as ManiSkill's tools do, resets it
+``check`` makes each ManiSkill id (default: every one, both suites: ``-Paper-v0`` and
+``-Layouts-v0``) with ``gym.make`` as ManiSkill's tools do, resets it
 seeded and steps it, one line per id. Bad input (an unknown id, a simulation backend this
 machine cannot run, e.g. ``physx_cuda`` without a GPU) is one line on stderr, exit code 2.
 """
@@ -37,14 +38,12 @@ def _cmd_check(args) -> int:
     import numpy as np
 
     import sgbench  # noqa: F401  (registers the ids)
-    from sgbench.sim.registration import maniskill_id
-    from sgbench.sim.tasks import BUILTIN_TASKS
+    from sgbench.sim.registration import every_maniskill_id
 
-    ids = args.ids.split(",") if args.ids else [maniskill_id(t) for t in BUILTIN_TASKS]
+    ids = [i.strip() for i in args.ids.split(",") if i.strip()] if args.ids else every_maniskill_id()
     for env_id in ids:
         if env_id not in gym.registry:
-            raise ValueError(f"unknown id {env_id!r}; sgbench's ManiSkill ids: "
-                             + ", ".join(maniskill_id(t) for t in BUILTIN_TASKS))
+            raise ValueError(f"unknown id {env_id!r}; sgbench's ManiSkill ids: " + ", ".join(every_maniskill_id()))
     for env_id in ids:
         try:
             env = gym.make(env_id, sim_backend=args.sim_backend, obs_mode=args.obs_mode)
@@ -71,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--site", default=None, help="site-packages folder (default: this interpreter's)")
     p.set_defaults(func=_cmd_hook)
     p = sub.add_parser("check", help="make, reset and step the ManiSkill ids")
-    p.add_argument("--ids", default=None, help="comma-separated ids (default: every SGBench-* id)")
+    p.add_argument("--ids", default=None,
+                   help="comma-separated ids (default: every SGBench-* id, -Paper-v0 and -Layouts-v0)")
     p.add_argument("--sim-backend", default="physx_cpu")
     p.add_argument("--obs-mode", default="state")
     p.add_argument("--steps", type=int, default=5)

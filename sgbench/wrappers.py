@@ -106,3 +106,14 @@ class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         return self._extend(obs), reward, terminated, truncated, info
+
+    def get_state_dict(self) -> dict:
+        """The episode's state (:meth:`sgbench.sim.gym_env.NavigationGymEnv.get_state_dict`)."""
+        return self.env.unwrapped.get_state_dict()
+
+    def set_state_dict(self, state: dict) -> None:
+        """Restore a state of :meth:`get_state_dict`, the graph with it: the restored episode's
+        (its scene configuration and episode seed), as its reset built it."""
+        base = self.env.unwrapped
+        base.set_state_dict(state)
+        self._attach(base._info(base.sim.outcome()))

@@ -11,8 +11,8 @@ from sgbench.cli import main
 def test_tasks_lists_every_task(capsys):
     assert main(["tasks"]) == 0
     out = capsys.readouterr().out
-    for name, env_id in [("pole", "sgbench/Pole-v0"), ("two-wall", "sgbench/TwoWall-v0"),
-                         ("random-chairs", "sgbench/RandomChairs-v0")]:
+    for name, env_id in [("pole", "sgbench/Pole-Paper-v0"), ("two-wall", "sgbench/TwoWall-Paper-v0"),
+                         ("random-chairs", "sgbench/RandomChairs-Paper-v0")]:
         assert name in out and env_id in out
 
 

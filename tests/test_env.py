@@ -26,7 +26,7 @@ def test_check_env_passes(make_env, task, track):
 
 
 def test_gym_make_ids_and_time_limit():
-    env = gym.make("sgbench/TwoWall-v0")
+    env = gym.make("sgbench/TwoWall-Paper-v0")
     try:
         assert env.spec.max_episode_steps == 512
         obs, info = env.reset(seed=0)

@@ -228,7 +228,7 @@ def test_v2_ids_make_the_layout_tasks_and_round_trip_through_the_spec():
 
     import sgbench  # noqa: F401  (registers the ids)
 
-    env = gym.make("sgbench/TwoWall-v1", text_encoder="hashing", split="val", builder="ground-truth")
+    env = gym.make("sgbench/TwoWall-Layouts-v0", text_encoder="hashing", split="val", builder="ground-truth")
     try:
         _, info = env.reset(seed=0)
         assert split_of(info["layout"]) == "val"

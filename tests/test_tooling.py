@@ -19,12 +19,13 @@ import pytest
 import torch
 
 import sgbench  # noqa: F401  (registers the ids)
-from sgbench.sim.registration import maniskill_id
-from sgbench.sim.tasks import BUILTIN_TASKS, get_task_spec
+from sgbench.sim.registration import SUITES, deprecated_ids, gymnasium_id, maniskill_id
+from sgbench.sim.tasks import BUILTIN_TASKS
 
 ROOT = Path(__file__).resolve().parents[1]
-MS_IDS = [maniskill_id(t) for t in BUILTIN_TASKS]
-GYM_IDS = [get_task_spec(t).env_id for t in BUILTIN_TASKS]
+MS_IDS = [maniskill_id(t, p) for p in SUITES for t in BUILTIN_TASKS]
+GYM_IDS = [gymnasium_id(t, p) for p in SUITES for t in BUILTIN_TASKS]
+OLD_IDS = [i for p in SUITES for t in BUILTIN_TASKS for i in deprecated_ids(t, p)]
 FAST = dict(text_encoder="hashing")
 
 
@@ -48,7 +49,7 @@ def _equal_obs(a, b):
 def render_context():
     """One camera env kept open: SAPIEN's render context (and its compiled shaders, about
     10 s on lavapipe) then outlives each test's own env instead of being rebuilt per test."""
-    env = gym.make("SGBench-Pole-v0", obs_mode="sensor_data")
+    env = gym.make("SGBench-Pole-Paper-v0", obs_mode="sensor_data")
     yield env
     env.close()
 
@@ -65,6 +66,49 @@ def test_import_sgbench_registers_every_id_without_the_simulator():
     assert heavy == []
 
 
+def test_the_ids_name_their_suites_and_make_no_deprecation_warning():
+    """The paper's scenes and protocol 2's layouts are two suites at v0 each, not v0 and v1 of one task:
+    making either warns of nothing (Gymnasium says "out of date" of a v0 where a v1 exists)."""
+    import warnings
+
+    assert "sgbench/TwoWall-Paper-v0" in GYM_IDS and "SGBench-TwoWall-Layouts-v0" in MS_IDS
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for env_id in ("sgbench/Pole-Paper-v0", "sgbench/Pole-Layouts-v0"):
+            gym.make(env_id, **FAST).close()
+        gym.make("SGBench-Pole-Paper-v0").close()
+    assert [str(w.message) for w in caught if issubclass(w.category, (DeprecationWarning, FutureWarning))] == []
+
+
+def test_the_earlier_ids_still_work_and_warn_once_with_their_new_name():
+    code = ("import gymnasium as gym, sgbench; "
+            "[gym.make(i, text_encoder='hashing').close() for i in ('sgbench/Pole-v0', 'sgbench/Pole-v0', 'sgbench/Pole-v1')]; "
+            "env = gym.make('SGBench-Pole-v1'); print(env.unwrapped.task_spec.has_layouts); env.close()")
+    out = _run(code, env={"SGBENCH_NO_AUTOREGISTER": "1"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-1] == "True"
+    warned = [line for line in out.stderr.splitlines() if "Warning" in line]
+    assert len(warned) == 3 and not any("out of date" in line for line in warned), warned
+    assert "FutureWarning: the id 'sgbench/Pole-v0' is deprecated: use 'sgbench/Pole-Paper-v0'" in warned[0]
+    assert "'sgbench/Pole-v1' is deprecated: use 'sgbench/Pole-Layouts-v0'" in warned[1]
+    assert "'SGBench-Pole-v1' is deprecated: use 'SGBench-Pole-Layouts-v0'" in warned[2]
+    assert set(OLD_IDS) <= set(gym.registry)
+
+
+def test_gymnasiums_module_syntax_reaches_the_ids_from_fresh_interpreters_without_the_hook():
+    """``gym.make("sgbench:<id>")`` imports sgbench first: a fresh interpreter, and stable-baselines3's
+    spawned SubprocVecEnv workers, find the ids with the startup hook off."""
+    code = ("import gymnasium as gym; gym.make('sgbench:SGBench-Pole-Paper-v0').close(); "
+            "from stable_baselines3.common.env_util import make_vec_env; "
+            "from stable_baselines3.common.vec_env import SubprocVecEnv; "
+            "venv = make_vec_env('sgbench:sgbench/Pole-Layouts-v0', n_envs=2, vec_env_cls=SubprocVecEnv, "
+            "vec_env_kwargs=dict(start_method='spawn'), env_kwargs=dict(text_encoder='hashing')); "
+            "print(venv.reset()['pose'].shape); venv.close()")
+    out = _run(code, env={"SGBENCH_NO_AUTOREGISTER": "1"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-2:] == ["(2,", "3)"]
+
+
 def test_the_startup_hook_registers_the_ids_where_gymnasium_is_imported(tmp_path):
     """The .pth hook (sgbench.autoregister) in a site folder of its own: a process that never
     imports sgbench finds the ids once it imports gymnasium, and imports nothing before."""
@@ -73,7 +117,7 @@ def test_the_startup_hook_registers_the_ids_where_gymnasium_is_imported(tmp_path
     autoregister.install(str(tmp_path))
     assert autoregister.status(str(tmp_path)) == (str(tmp_path / autoregister.PTH_NAME), True, True)
     code = ("import site, sys; site.addsitedir(sys.argv[1]); before = 'sgbench' in sys.modules; "
-            "import gymnasium as gym; print(before, 'SGBench-Pole-v0' in gym.registry, 'sgbench/Pole-v0' in gym.registry)")
+            "import gymnasium as gym; print(before, 'SGBench-Pole-Paper-v0' in gym.registry, 'sgbench/Pole-Paper-v0' in gym.registry)")
     out = _run(code, str(tmp_path), env={"SGBENCH_NO_AUTOREGISTER": "0"})
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["False", "True", "True"]
@@ -94,9 +138,9 @@ def test_graph_option_is_the_wrappers_observation_and_round_trips_through_spec()
     from sgbench.wrappers import SceneGraphObservation
 
     opts = dict(builder="noisy", builder_options={"miss_prob": 0.3}, max_nodes=16)
-    env = gym.make("sgbench/TwoWall-v0", **opts, **FAST)
+    env = gym.make("sgbench/TwoWall-Paper-v0", **opts, **FAST)
     assert env.spec.kwargs == {"task": "two-wall", **opts, **FAST} and env.spec.additional_wrappers == ()
-    by_hand = SceneGraphObservation(gym.make("sgbench/TwoWall-v0", **FAST), **opts)
+    by_hand = SceneGraphObservation(gym.make("sgbench/TwoWall-Paper-v0", **FAST), **opts)
     remade = gym.make(env.spec)
     remade_by_hand = gym.make(by_hand.spec)  # the wrapper records its arguments too
     try:
@@ -122,7 +166,7 @@ def test_graph_option_passes_gymnasium_and_sb3_checks():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = gym.make("sgbench/Pole-v0", builder="ground-truth", **FAST)
+    env = gym.make("sgbench/Pole-Paper-v0", builder="ground-truth", **FAST)
     try:
         check_env(env.unwrapped)
         check_env(env, skip_render_check=True)
@@ -133,19 +177,19 @@ def test_graph_option_passes_gymnasium_and_sb3_checks():
 
 def test_graph_option_bad_input_is_one_clear_error():
     with pytest.raises(ValueError, match="without builder="):
-        gym.make("sgbench/Pole-v0", max_nodes=8, **FAST)
+        gym.make("sgbench/Pole-Paper-v0", max_nodes=8, **FAST)
     with pytest.raises(ValueError, match="max_nodes must be a positive integer"):
-        gym.make("sgbench/Pole-v0", builder="noisy", max_nodes=0, **FAST)
+        gym.make("sgbench/Pole-Paper-v0", builder="noisy", max_nodes=0, **FAST)
     with pytest.raises(Exception, match="no-such-builder"):
-        gym.make("sgbench/Pole-v0", builder="no-such-builder", **FAST)
+        gym.make("sgbench/Pole-Paper-v0", builder="no-such-builder", **FAST)
 
 
 def test_make_vec_async_two_envs_out_of_the_box():
     """No vector_kwargs: the parent builds an env first (Gymnasium's dummy env and one of
     ours), and the workers still start (forkserver chosen by sgbench.sim.vector)."""
-    parent = gym.make("sgbench/Pole-v0", **FAST)
+    parent = gym.make("sgbench/Pole-Paper-v0", **FAST)
     parent.reset(seed=0)
-    envs = gym.make_vec("sgbench/Pole-v0", num_envs=2, vectorization_mode="async", builder="ground-truth", **FAST)
+    envs = gym.make_vec("sgbench/Pole-Paper-v0", num_envs=2, vectorization_mode="async", builder="ground-truth", **FAST)
     try:
         assert multiprocessing.get_start_method() in ("forkserver", "spawn")
         obs, info = envs.reset(seed=[3, 4])
@@ -161,8 +205,8 @@ def test_make_vec_async_two_envs_out_of_the_box():
 
 
 def test_make_vec_sync_rgb_matches_single_envs(render_context):
-    envs = gym.make_vec("sgbench/TwoWall-v0", num_envs=2, vectorization_mode="sync", track="rgb", **FAST)
-    single = gym.make("sgbench/TwoWall-v0", track="rgb", **FAST)
+    envs = gym.make_vec("sgbench/TwoWall-Paper-v0", num_envs=2, vectorization_mode="sync", track="rgb", **FAST)
+    single = gym.make("sgbench/TwoWall-Paper-v0", track="rgb", **FAST)
     try:
         obs, _ = envs.reset(seed=[5, 6])
         one, _ = single.reset(seed=6)
@@ -178,7 +222,7 @@ def test_make_vec_async_of_a_maniskill_id_through_cpu_gym_wrapper():
     """As for PickCube-v1: ManiSkill envs are batched torch, CPUGymWrapper makes them numpy."""
     from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
 
-    envs = gym.make_vec("SGBench-TwoWall-v0", num_envs=2, vectorization_mode="async", wrappers=[CPUGymWrapper])
+    envs = gym.make_vec("SGBench-TwoWall-Paper-v0", num_envs=2, vectorization_mode="async", wrappers=[CPUGymWrapper])
     try:
         obs, _ = envs.reset(seed=0)
         assert obs.shape == (2, 11) and obs.dtype == np.float32
@@ -192,7 +236,7 @@ def test_sb3_make_vec_env_with_subproc_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("sgbench/RandomChairs-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
+    venv = make_vec_env("sgbench/RandomChairs-Paper-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
                         env_kwargs=dict(builder="ground-truth", **FAST))
     try:
         obs = venv.reset()
@@ -216,7 +260,7 @@ def _build_env_in_forked_child(queue):
 def test_a_forked_child_of_a_simulator_fails_clearly_instead_of_hanging():
     from sgbench.sim.vector import FORK_MESSAGE
 
-    env = gym.make("sgbench/Pole-v0", **FAST)  # this process has a render context now
+    env = gym.make("sgbench/Pole-Paper-v0", **FAST)  # this process has a render context now
     try:
         ctx = multiprocessing.get_context("fork")
         queue = ctx.Queue()
@@ -227,6 +271,40 @@ def test_a_forked_child_of_a_simulator_fails_clearly_instead_of_hanging():
         assert message == f"ForkedRendererError: {FORK_MESSAGE}"
     finally:
         env.close()
+
+
+FORKED_VECTOR_ENV = """
+import gymnasium as gym
+import sgbench
+
+env = gym.make("sgbench:sgbench/Pole-Paper-v0", text_encoder="hashing")
+env.reset(seed=0)  # this process renders now: a forked worker cannot build a simulator
+try:
+    if "{tool}" == "gymnasium":
+        envs = gym.make_vec("sgbench/Pole-Paper-v0", num_envs=2, vectorization_mode="async",
+                            vector_kwargs=dict(context="fork"), text_encoder="hashing")
+    else:
+        from stable_baselines3.common.env_util import make_vec_env
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        envs = make_vec_env("sgbench/Pole-Paper-v0", n_envs=2, vec_env_cls=SubprocVecEnv,
+                            vec_env_kwargs=dict(start_method="fork"), env_kwargs=dict(text_encoder="hashing"))
+    envs.reset()
+    print("no error")
+except Exception as exc:
+    print("caller sees", type(exc).__name__, exc)
+"""
+
+
+@pytest.mark.parametrize("tool", ["gymnasium", "stable-baselines3"])
+def test_the_caller_of_forked_vector_env_workers_sees_the_forked_renderer_error(tool):
+    """Workers forked (as asked) from a process that renders fail at once, and the caller gets the one clear
+    error, not the broken pipe (ConnectionResetError / EOFError) of a worker that died."""
+    from sgbench.sim.vector import FORK_MESSAGE
+
+    out = _run(FORKED_VECTOR_ENV.format(tool=tool), timeout=240)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == f"caller sees ForkedRendererError {FORK_MESSAGE}"
 
 
 # ---------------------------------------------------------------------- ManiSkill ids
@@ -254,7 +332,7 @@ def test_each_maniskill_id_makes_resets_and_steps(task):
 def test_maniskill_obs_modes_through_cpu_gym_wrapper(obs_mode, render_context):
     from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
 
-    env = CPUGymWrapper(gym.make("SGBench-Pole-v0", obs_mode=obs_mode))
+    env = CPUGymWrapper(gym.make("SGBench-Pole-Paper-v0", obs_mode=obs_mode))
     try:
         obs, _ = env.reset(seed=1)
         for _ in range(2):
@@ -281,7 +359,7 @@ def _leaves(x):
 
 
 def test_maniskill_seeded_reset():
-    env = gym.make("SGBench-TwoWall-v0")
+    env = gym.make("SGBench-TwoWall-Paper-v0")
     try:
         obs, _ = env.reset(seed=2000)
         for _ in range(5):
@@ -301,7 +379,7 @@ def _evaluation(env):
 def test_set_state_dict_refreshes_observation_reward_and_success():
     """ManiSkill's test_states, plus what a reward and success read: restore a state of
     another episode (another target) after 50 more steps, and everything is as it was."""
-    env = gym.make("SGBench-TwoWall-v0", obs_mode="state_dict")
+    env = gym.make("SGBench-TwoWall-Paper-v0", obs_mode="state_dict")
     base = env.unwrapped
     try:
         env.reset(seed=1000, options=dict(target_index=1))
@@ -332,6 +410,32 @@ def test_set_state_dict_refreshes_observation_reward_and_success():
         env.close()
 
 
+@pytest.mark.parametrize("graph", [{}, dict(builder="noisy")], ids=["plain", "noisy-graph"])
+def test_gymnasium_ids_get_and_set_their_state_as_the_maniskill_ids_do(graph):
+    """A state taken mid-episode and restored after another episode (another target and episode seed):
+    the next steps are those that followed it the first time, graph and reward included."""
+    env = gym.make("sgbench/TwoWall-Paper-v0", **graph, **FAST)
+    get_state, set_state = env.get_wrapper_attr("get_state_dict"), env.get_wrapper_attr("set_state_dict")
+    try:
+        env.reset(seed=11, options=dict(target_index=1))
+        for _ in range(4):
+            env.step(np.array([0.6, 0.2], np.float32))
+        state = get_state()
+        assert state["task"].shape == (1, 5) and "actors" in state and "episode_seed" in state
+        first = [env.step(np.array([0.5, -0.3], np.float32)) for _ in range(6)]
+        env.reset(seed=12, options=dict(target_index=4))
+        for _ in range(3):
+            env.step(np.array([1.0, 1.0], np.float32))
+        set_state(state)
+        again = [env.step(np.array([0.5, -0.3], np.float32)) for _ in range(6)]
+        for a, b in zip(first, again):
+            _equal_obs(a[0], b[0])
+            assert a[1:4] == b[1:4] and a[4]["episode_seed"] == b[4]["episode_seed"]
+            assert a[4]["target_index"] == b[4]["target_index"] == 1
+    finally:
+        env.close()
+
+
 def test_set_state_dict_restores_a_protocol_v2_layout():
     from sgbench.sim.env import SceneGraphNavEnv
 
@@ -351,7 +455,7 @@ def test_set_state_dict_restores_a_protocol_v2_layout():
 
 def test_gymnasium_env_reads_the_restored_state():
     """The numpy env reads the same cached pose and velocity: 5 of 11 values were stale."""
-    env = gym.make("sgbench/Pole-v0", **FAST)
+    env = gym.make("sgbench/Pole-Paper-v0", **FAST)
     sim = env.unwrapped.sim
     try:
         env.reset(seed=3)
@@ -369,7 +473,7 @@ def test_gymnasium_env_reads_the_restored_state():
 def test_maniskill_vector_env_cpu_backend():
     from mani_skill.vector.wrappers.gymnasium import ManiSkillVectorEnv
 
-    envs = ManiSkillVectorEnv(gym.make("SGBench-Pole-v0", num_envs=1), auto_reset=True, ignore_terminations=False)
+    envs = ManiSkillVectorEnv(gym.make("SGBench-Pole-Paper-v0", num_envs=1), auto_reset=True, ignore_terminations=False)
     try:
         obs, _ = envs.reset(seed=0)
         assert obs.shape == (1, 11) and envs.num_envs == 1
@@ -384,7 +488,7 @@ def _record(out: Path):
     """A short successful episode on pole, recorded as ManiSkill records (mp4 + h5 + json)."""
     from mani_skill.utils.wrappers.record import RecordEpisode
 
-    env = RecordEpisode(gym.make("SGBench-Pole-v0", obs_mode="state", render_mode="rgb_array"), output_dir=str(out),
+    env = RecordEpisode(gym.make("SGBench-Pole-Paper-v0", obs_mode="state", render_mode="rgb_array"), output_dir=str(out),
                         save_video=True, save_trajectory=True, trajectory_name="traj", info_on_video=False)
     try:
         env.reset(seed=1, options=dict(start_distance=1.5, heading_error=0.0))
@@ -409,7 +513,7 @@ def test_record_episode_writes_mp4_and_h5(recording):
 
     assert (recording / "0.mp4").stat().st_size > 0
     meta = json.loads((recording / "traj.json").read_text())
-    assert meta["env_info"]["env_id"] == "SGBench-Pole-v0"
+    assert meta["env_info"]["env_id"] == "SGBench-Pole-Paper-v0"
     with h5py.File(recording / "traj.h5") as f:
         traj = f["traj_0"]
         assert bool(traj["success"][-1]) and set(traj["env_states"]) >= {"actors", "articulations", "task"}
@@ -458,18 +562,19 @@ def test_physx_cuda_is_one_clear_error(capsys):
 
     why = "needs an NVIDIA GPU with CUDA, and none is available" if not torch.cuda.is_available() else "CPU backend only"
     with pytest.raises(SimBackendError, match=why):
-        gym.make("SGBench-Pole-v0", sim_backend="physx_cuda")
+        gym.make("SGBench-Pole-Paper-v0", sim_backend="physx_cuda")
     with pytest.raises(SimBackendError, match=why):
-        gym.make("sgbench/Pole-v0", sim_options=dict(sim_backend="gpu"), **FAST)
+        gym.make("sgbench/Pole-Paper-v0", sim_options=dict(sim_backend="gpu"), **FAST)
     with pytest.raises(SimBackendError, match="one environment per process"):
-        gym.make("SGBench-Pole-v0", num_envs=4)
+        gym.make("SGBench-Pole-Paper-v0", num_envs=4)
     with pytest.raises(SimBackendError, match="unknown sim_backend 'tpu'"):
-        gym.make("SGBench-Pole-v0", sim_backend="tpu")
+        gym.make("SGBench-Pole-Paper-v0", sim_backend="tpu")
     assert main(["check", "--sim-backend", "physx_cuda"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and why in err[0]
     assert main(["check", "--ids", "SGBench-Nope-v0"]) == 2
-    assert "unknown id 'SGBench-Nope-v0'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "unknown id 'SGBench-Nope-v0'" in err and all(env_id in err for env_id in MS_IDS)
 
 
 def test_tooling_check_makes_each_id(capsys):

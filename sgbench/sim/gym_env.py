@@ -125,6 +125,28 @@ class NavigationGymEnv(gym.Env):
             self.sim.close()
             self.sim = None
 
+    # ------------------------------------------------------------------ state (as on the ManiSkill ids)
+    def get_state_dict(self) -> dict:
+        """The episode's whole state, as the ManiSkill ids give it (batched torch tensors): the
+        simulator's (:meth:`sgbench.sim.env.SceneGraphNavEnv.get_state_dict`: actors,
+        articulations, controller and the ``task`` row) plus ``episode_seed``, a (1,) int64
+        tensor (what the episode's graph noise is drawn from)."""
+        import torch
+
+        state = self.sim.get_state_dict()
+        state["episode_seed"] = torch.tensor([int(getattr(self, "episode_seed", 0))], dtype=torch.int64)
+        return state
+
+    def set_state_dict(self, state: dict) -> None:
+        """Restore a state of :meth:`get_state_dict`: the next step continues it exactly (observation,
+        reward, success, time-out). Call it on ``env.unwrapped``; Gymnasium's ``TimeLimit`` wrapper
+        (of ``gym.make``) keeps its own step count, which a restore does not move."""
+        state = dict(state)
+        seed = state.pop("episode_seed", None)
+        if seed is not None:
+            self.episode_seed = int(seed.reshape(-1)[0]) if hasattr(seed, "reshape") else int(seed)
+        self.sim.set_state_dict(state)
+
     # ------------------------------------------------------------------ helpers
     @property
     def command(self) -> str:

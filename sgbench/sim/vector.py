@@ -53,6 +53,35 @@ def _mark_forked_child() -> None:
     _forked_from_renderer = True
 
 
+def _raise_forked_renderer_error():
+    raise ForkedRendererError(FORK_MESSAGE)
+
+
+class _ForkedRendererReply:
+    """What a forked worker sends its parent before it dies: unpickled there, it raises
+    :class:`ForkedRendererError`, so the caller sees that error, not the broken pipe."""
+
+    def __reduce__(self):
+        return _raise_forked_renderer_error, ()
+
+
+def _tell_the_parent() -> None:
+    """In a forked worker process (Gymnasium's ``AsyncVectorEnv``, stable-baselines3's ``SubprocVecEnv``
+    and any other that talks to its parent over a :func:`multiprocessing.Pipe`): send the parent a
+    :class:`_ForkedRendererReply` on the worker's end of the pipe (the first connection among the
+    process's arguments), where the parent waits for the worker's first answer."""
+    from multiprocessing.connection import Connection
+
+    process = multiprocessing.current_process()
+    for arg in getattr(process, "_args", None) or ():
+        if isinstance(arg, Connection):
+            try:
+                arg.send(_ForkedRendererReply())
+            except (OSError, ValueError):  # the parent is gone or the pipe closed: it learns from the exit
+                pass
+            return
+
+
 def prepare_process() -> None:
     """Call before building a SAPIEN scene in this process (see the module's docstring).
 
@@ -60,6 +89,7 @@ def prepare_process() -> None:
     """
     global _prepared
     if _forked_from_renderer:
+        _tell_the_parent()
         raise ForkedRendererError(FORK_MESSAGE)
     if _prepared:
         return
