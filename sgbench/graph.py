@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -162,3 +163,69 @@ class SceneGraph:
         h.update(json.dumps([(n.tag, n.color, round(n.confidence, 6), round(n.yaw, 6)) for n in self.nodes]).encode())
         h.update(json.dumps([(e.source, e.target, e.relation) for e in self.edges]).encode())
         return h.hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------- points of a graph's boxes
+SPACING = 0.05
+"""Box surface sampling: cell size, metres."""
+CONTACT_EPS = 1e-3
+"""Tolerance (metres) for samples on the floor or on another box."""
+
+
+def _rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def box_surface_points(center, extent, yaw: float = 0.0, spacing: float = SPACING) -> np.ndarray:
+    """(N, 3) samples of a yawed box's six faces: centres of a grid of ``spacing``-sized cells."""
+    center, extent = np.asarray(center, dtype=np.float64), np.asarray(extent, dtype=np.float64)
+    half = extent / 2
+    counts = np.maximum(1, np.ceil(extent / spacing - 1e-9)).astype(int)
+    grids = [(np.arange(n) + 0.5) / n * e - e / 2 for n, e in zip(counts, extent)]
+    out = []
+    for axis in range(3):
+        a, b = [i for i in range(3) if i != axis]
+        ga, gb = np.meshgrid(grids[a], grids[b], indexing="ij")
+        for sign in (-1.0, 1.0):
+            face = np.empty((ga.size, 3))
+            face[:, axis] = sign * half[axis]
+            face[:, a], face[:, b] = ga.ravel(), gb.ravel()
+            out.append(face)
+    local = np.concatenate(out)
+    return local @ _rotation(float(yaw)).T + center
+
+
+def _inside(points: np.ndarray, center, extent, yaw: float, eps: float) -> np.ndarray:
+    local = (points - np.asarray(center, dtype=np.float64)) @ _rotation(float(yaw))
+    return np.all(np.abs(local) <= np.asarray(extent, dtype=np.float64) / 2 + eps, axis=1)
+
+
+def sample_boxes(boxes: list[tuple], spacing: float = SPACING, eps: float = CONTACT_EPS):
+    """Surface samples of ``boxes`` (``(center, extent, yaw)`` each), without those on the
+    floor or inside/on another box: ``(points (N, 3), box index (N,))``."""
+    pts, idx = [], []
+    centres = np.array([np.asarray(c, dtype=np.float64) for c, _, _ in boxes]).reshape(-1, 3)
+    radii = np.array([np.linalg.norm(np.asarray(e, dtype=np.float64)) / 2 for _, e, _ in boxes])
+    for i, (c, e, yaw) in enumerate(boxes):
+        p = box_surface_points(c, e, yaw, spacing)
+        keep = p[:, 2] > eps
+        for j, (c2, e2, yaw2) in enumerate(boxes):
+            if j != i and np.linalg.norm(centres[i] - centres[j]) <= radii[i] + radii[j] + 2 * eps:
+                keep &= ~_inside(p, c2, e2, yaw2, eps)
+        pts.append(p[keep])
+        idx.append(np.full(int(keep.sum()), i, dtype=np.int64))
+    if not pts:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    return np.concatenate(pts), np.concatenate(idx)
+
+
+def graph_points(graph: SceneGraph, spacing: float = SPACING):
+    """A graph's labelled cloud: ``(points (N, 3), node index (N,))`` -- its fused points
+    (``extras["points"]``/``["labels"]``, unlabelled ones dropped) or its boxes' surface samples."""
+    if "points" in graph.extras and "labels" in graph.extras:
+        points = np.asarray(graph.extras["points"], dtype=np.float64).reshape(-1, 3)
+        labels = np.asarray(graph.extras["labels"], dtype=np.int64).reshape(-1)
+        keep = (labels >= 0) & (labels < len(graph.nodes))
+        return points[keep], labels[keep]
+    return sample_boxes([(n.center, n.extent, n.yaw) for n in graph.nodes], spacing)

@@ -21,8 +21,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from sgbench.files import write_atomic as _atomic
 from sgbench.protocol import ProtocolError, wilson_interval
 from sgbench.records import TRAIN_KEYS
+from sgbench.registry import options_dict as _options_dict
+from sgbench.registry import with_options as _with_options
 from sgbench.stats import STATS_EXPLANATION, has_splits, seed_aware_columns, split_labels, split_rank
 
 PAPER_LEVELS = (2.0, 2.4, 3.0)
@@ -175,26 +178,6 @@ def load_records(paths: list[str | Path]) -> pd.DataFrame:
     return frame.drop_duplicates(subset=["run_id", "episode_id"]).reset_index(drop=True)
 
 
-def _options_dict(options) -> dict:
-    """A record's options column (JSON text, a dict or nothing) as a dict."""
-    import json
-
-    if isinstance(options, str):
-        return json.loads(options) if options.strip() else {}
-    return dict(options) if isinstance(options, dict) else {}
-
-
-def _with_options(name: str, options) -> str:
-    """``name`` with its non-default options, e.g. ``sac-cirl (curriculum=false)``: rows of one
-    name but other options are other configurations and must read differently."""
-    import json
-
-    options = _options_dict(options)
-    if not options:
-        return str(name)
-    return f"{name} ({', '.join(f'{k}={json.dumps(v)}' for k, v in sorted(options.items()))})"
-
-
 def _row(g: pd.DataFrame) -> dict:
     k, n = int(g["success"].sum()), len(g)
     lo, hi = wilson_interval(k, n)
@@ -300,13 +283,6 @@ def plot_success_vs_distance(g: pd.DataFrame, title: str, path: Path) -> Path:
     _atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     return path
-
-
-def _atomic(path: Path, write) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 def _fmt(v, pct=True):

@@ -100,6 +100,20 @@ class Registry(Generic[T]):
         self._broken: dict[str, str] = {}
         """Installed plugins whose entry point failed to load: name -> what went wrong (and what to do)."""
         self._entry_points_loaded = group is None
+        self._lazy: dict[str, tuple[str, str | None]] = {}
+        """Built-ins named by ``module:attr`` (:meth:`register_lazy`), imported at first use."""
+
+    def register_lazy(self, name: str, path: str, *, description: str | None = None) -> None:
+        """Register the object at ``path`` (``module:attr``) under ``name`` without importing its module:
+        that happens when the name is first used (listed, asked for), as for an entry point. For a
+        built-in whose module must not be imported with the registry's (it would close a circle)."""
+        self._lazy[name] = (path, description)
+
+    def _resolve(self, name: str) -> None:
+        path, description = self._lazy.pop(name)
+        obj = load_object(path)  # its module may register it itself (a decorator)
+        if name not in self._entries:
+            self.register(name, obj, description=description)
 
     def register(self, name: str, obj: T | None = None, *, description: str | None = None,
                  override: bool = False, source: str = "builtin") -> Callable[[T], T] | T:
@@ -110,6 +124,11 @@ class Registry(Generic[T]):
                 raise ValueError(f"invalid {self.kind} name {name!r}: non-empty and without ':'")
             if name in self._entries and not override and self._entries[name].obj is not target:
                 raise ValueError(f"{self.kind} {name!r} is already registered ({self._entries[name].source})")
+            if name in self._lazy and not override:
+                here = f"{getattr(target, '__module__', '')}:{getattr(target, '__qualname__', '')}"
+                if here != self._lazy[name][0]:
+                    raise ValueError(f"{self.kind} {name!r} is already registered (builtin, {self._lazy[name][0]})")
+            self._lazy.pop(name, None)
             self._entries[name] = Entry(name, target, description or _first_line(target), source)
             return target
 
@@ -144,10 +163,12 @@ class Registry(Generic[T]):
 
     def names(self) -> list[str]:
         self._load_entry_points()
-        return sorted(self._entries)
+        return sorted(set(self._entries) | set(self._lazy))
 
     def entries(self) -> list[Entry[T]]:
         self._load_entry_points()
+        for name in list(self._lazy):
+            self._resolve(name)
         return [self._entries[n] for n in sorted(self._entries)]
 
     def entry(self, name: str) -> Entry[T]:
@@ -156,6 +177,8 @@ class Registry(Generic[T]):
             obj = load_object(name)
             return Entry(name, obj, _first_line(obj), name)
         self._load_entry_points()
+        if name in self._lazy and name not in self._entries:
+            self._resolve(name)
         try:
             return self._entries[name]
         except KeyError:
@@ -170,7 +193,7 @@ class Registry(Generic[T]):
 
     def __contains__(self, name: str) -> bool:
         self._load_entry_points()
-        return name in self._entries
+        return name in self._entries or name in self._lazy
 
 
 def parse_options(pairs: list[str] | None) -> dict[str, Any]:
@@ -186,3 +209,19 @@ def parse_options(pairs: list[str] | None) -> dict[str, Any]:
         except json.JSONDecodeError:
             options[key.strip()] = value
     return options
+
+
+def options_dict(options) -> dict:
+    """A plugin's options as a dict, from JSON text (a record's column), a dict or nothing."""
+    if isinstance(options, str):
+        return json.loads(options) if options.strip() else {}
+    return dict(options) if isinstance(options, dict) else {}
+
+
+def with_options(name: str, options) -> str:
+    """``name`` with its non-default options, e.g. ``sac-cirl (curriculum=false)``: rows of one
+    name but other options are other configurations and must read differently."""
+    options = options_dict(options)
+    if not options:
+        return str(name)
+    return f"{name} ({', '.join(f'{k}={json.dumps(v)}' for k, v in sorted(options.items()))})"

@@ -161,7 +161,7 @@ def _level(builder_options: dict) -> float:
 
 
 def _label(name, options: dict) -> str:
-    from sgbench.leaderboard import _with_options
+    from sgbench.registry import with_options as _with_options
 
     return _with_options(name, options)
 
@@ -397,7 +397,7 @@ def plot(curves: pd.DataFrame, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from sgbench.leaderboard import _atomic
+    from sgbench.files import write_atomic as _atomic
 
     groups = list(curves.groupby(["protocol_version", "track", "task", "split"], sort=True))
     axes_spec = [("level", "noise level (0: ground truth, 1: default noise)")] + list(QUALITY_AXES)
@@ -448,7 +448,7 @@ def plot(curves: pd.DataFrame, path: Path) -> Path:
 def write_robustness(frame: pd.DataFrame, out_dir: str | Path) -> tuple[list[Path], str]:
     """``robustness.md``, ``robustness.csv`` and ``robustness.png`` in ``out_dir`` where ``frame``
     holds curves; returns the files and the Markdown (both empty where it holds none)."""
-    from sgbench.leaderboard import _atomic
+    from sgbench.files import write_atomic as _atomic
 
     curves = robustness_curves(frame)
     if curves.empty:

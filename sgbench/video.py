@@ -26,7 +26,7 @@ def record_videos(config, episodes, out_dir: Path, every: int = 2, seed: int | N
     """Replay ``episodes`` (deterministic: same seeds, same agent) and write one GIF each."""
     from PIL import Image
 
-    from sgbench.evaluate import EpisodeRunner
+    from sgbench.runner import EpisodeRunner
 
     seed = config.seeds[0] if seed is None else seed
     runner = EpisodeRunner(config, seed, config.checkpoint)

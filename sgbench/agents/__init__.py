@@ -27,4 +27,9 @@ def register_agent(name: str, **kwargs):
     return AGENTS.register(name, **kwargs)
 
 
-from sgbench.agents import dagger, greedy, oracle, prior_goal, random_agent, sac_cirl  # noqa: E402,F401  (registers the built-ins)
+from sgbench.agents import greedy, oracle, prior_goal, random_agent  # noqa: E402,F401  (registers the built-ins)
+
+# the SAC-based agents train and load through sgbench.training, which uses this registry (the oracle is
+# its expert): named here, imported at first use, so the registry imports nothing of training
+AGENTS.register_lazy("sac-cirl", "sgbench.agents.sac_cirl:SacCirlAgent")
+AGENTS.register_lazy("dagger", "sgbench.agents.dagger:DaggerAgent")

@@ -486,7 +486,7 @@ def write_ply(graph: SceneGraph, path: str | Path) -> Path:
 
     Vertices carry ``x y z`` (float), ``red green blue`` (uchar) and ``labels`` (int: node
     index, -1 unlabelled). A graph without a fused cloud (box-only builders) is written
-    as the labelled box-surface samples of :func:`sgbench.quality.graph_points`.
+    as the labelled box-surface samples of :func:`sgbench.graph.graph_points`.
     Written to a temporary file and renamed into place.
     """
     import open3d as o3d
@@ -497,7 +497,7 @@ def write_ply(graph: SceneGraph, path: str | Path) -> Path:
         colors = np.asarray(graph.extras.get("colors", np.full((len(points), 3), 0.5)), dtype=np.float64)
         labels = np.asarray(graph.extras.get("labels", np.full(len(points), -1)), dtype=np.int32)
     else:
-        from sgbench.quality import graph_points
+        from sgbench.graph import graph_points
         from sgbench.sim.colors import rgba
 
         points, labels = graph_points(graph)

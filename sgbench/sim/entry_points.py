@@ -9,16 +9,13 @@ registers every id without importing SAPIEN).
 - :func:`maniskill_env`: the ManiSkill ids (``SGBench-Pole-Paper-v0`` ...), the batched-torch
   :class:`sgbench.sim.env.SceneGraphNavEnv`, registered as ManiSkill's ``register_env``
   registers its own tasks (ManiSkill's time-limit wrapper, no env checker).
-- :class:`DeprecatedId`: the earlier ids (``sgbench/Pole-v0``, ``SGBench-Pole-v1`` ...), which
-  make what their new ids make and warn once with the new name.
+- The earlier ids (``sgbench/Pole-v0``, ``SGBench-Pole-v1`` ...) make what their new ids make,
+  through :class:`sgbench.sim.registration.DeprecatedId`.
 """
 
 from __future__ import annotations
 
-import importlib
-import warnings
-
-NAVIGATION_METADATA = {"render_modes": ["rgb_array"], "render_fps": 15}
+from sgbench.sim.registration import NAVIGATION_METADATA
 
 
 def navigation_env(builder: str | None = None, builder_options: dict | None = None, max_nodes: int | None = None,
@@ -56,24 +53,3 @@ def maniskill_env(**kwargs):
 
     return SceneGraphNavEnv(**kwargs)
 
-
-_WARNED: set[str] = set()
-
-
-class DeprecatedId:
-    """The entry point of an earlier id: makes what ``entry_point`` makes and, the first time in a
-    process, warns (``FutureWarning``) that ``old`` is now ``new``. Picklable (vector-env workers)."""
-
-    def __init__(self, old: str, new: str, entry_point: str, metadata: dict | None = None):
-        self.old, self.new, self.entry_point = old, new, entry_point
-        if metadata is not None:
-            self.metadata = metadata  # what gym.make reads for render modes
-
-    def __call__(self, **kwargs):
-        if self.old not in _WARNED:
-            _WARNED.add(self.old)
-            warnings.warn(f"the id {self.old!r} is deprecated: use {self.new!r} (the same environment; the paper's "
-                          f"scenes are the -Paper-v0 ids, protocol 2's layouts the -Layouts-v0 ids)",
-                          FutureWarning, stacklevel=3)
-        module, _, attr = self.entry_point.partition(":")
-        return getattr(importlib.import_module(module), attr)(**kwargs)

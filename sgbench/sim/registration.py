@@ -20,7 +20,7 @@ Neither is a newer version of the other.
 - The earlier ids (``sgbench/Pole-v0`` and ``SGBench-Pole-v0`` for the paper's scenes,
   ``-v1`` for the layouts, which read as an outdated and a newer version of one task) still
   make the same environments; the first ``gym.make`` of each warns once with its new name
-  (:class:`sgbench.sim.entry_points.DeprecatedId`).
+  (:class:`DeprecatedId`).
 """
 
 from __future__ import annotations
@@ -34,6 +34,33 @@ from sgbench.sim.tasks import BUILTIN_TASKS, get_task_spec
 
 SUITES = {1: "Paper", 2: "Layouts"}
 """The name of each protocol's suite in the ids."""
+
+NAVIGATION_METADATA = {"render_modes": ["rgb_array"], "render_fps": 15}
+"""What ``gym.make`` reads of the Gymnasium ids' entry point (:class:`sgbench.sim.gym_env.NavigationGymEnv`'s)."""
+
+_WARNED: set[str] = set()
+
+
+class DeprecatedId:
+    """The entry point of an earlier id: makes what ``entry_point`` (``module:attr``) makes and, the
+    first time in a process, warns (``FutureWarning``) that ``old`` is now ``new``. Picklable
+    (vector-env workers)."""
+
+    def __init__(self, old: str, new: str, entry_point: str, metadata: dict | None = None):
+        self.old, self.new, self.entry_point = old, new, entry_point
+        if metadata is not None:
+            self.metadata = metadata  # what gym.make reads for render modes
+
+    def __call__(self, **kwargs):
+        import importlib
+
+        if self.old not in _WARNED:
+            _WARNED.add(self.old)
+            warnings.warn(f"the id {self.old!r} is deprecated: use {self.new!r} (the same environment; the paper's "
+                          f"scenes are the -Paper-v0 ids, protocol 2's layouts the -Layouts-v0 ids)",
+                          FutureWarning, stacklevel=3)
+        module, _, attr = self.entry_point.partition(":")
+        return getattr(importlib.import_module(module), attr)(**kwargs)
 
 
 def _camel(task: str) -> str:
@@ -76,8 +103,6 @@ def register_gymnasium_envs() -> None:
 
 
 def _register(name: str, protocol: int) -> None:
-    from sgbench.sim.entry_points import NAVIGATION_METADATA, DeprecatedId
-
     spec = get_task_spec(name, protocol)
     kwargs = dict(task=name) if protocol == 1 else dict(task=name, protocol=2)
     steps = spec.episode.max_steps
