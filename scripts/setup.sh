@@ -73,8 +73,8 @@ if [ ! -f "$stamp" ] || [ "$here/pyproject.toml" -nt "$stamp" ]; then
   touch "$stamp"
 fi
 
-# 4b. the startup hook: tools that gym.make an id they read from a file (ManiSkill's
-# replay_trajectory, SB3's SubprocVecEnv workers) find the sgbench ids without importing it
+# 4b. the startup hook: tools that gym.make an id they read from a file without importing sgbench
+# (ManiSkill's replay_trajectory: the trajectory's env_id has no "sgbench:" module prefix) find the ids
 if ! "$venv/bin/python" -m sgbench.tooling hook status 2>/dev/null | grep -q ': installed$'; then
   say "installing the startup hook that registers the sgbench ids wherever gymnasium is imported (sgbench/autoregister.py)"
   "$venv/bin/python" -m sgbench.tooling hook install >/dev/null

@@ -1,11 +1,13 @@
 """A startup hook: every Python process of this environment finds the sgbench ids.
 
 Why: Gymnasium 1.x loads no plugins (0.26-0.29 read the ``gymnasium.envs`` entry-point
-group at import; 1.0 dropped it), and tools that make an environment from an id written
-in a file never import the package that registered it: ManiSkill's
-``python -m mani_skill.trajectory.replay_trajectory`` reads ``env_id`` from the
-trajectory's JSON and calls ``gym.make`` on it, and stable-baselines3's ``SubprocVecEnv``
-workers call ``gym.make(id)`` in fresh interpreters.
+group at import; 1.0 dropped it). Gymnasium's module prefix (``gym.make("sgbench:<id>")``)
+imports sgbench first, so code that names an id can reach it from any fresh interpreter
+(stable-baselines3's ``SubprocVecEnv`` workers included) without this hook. What the prefix
+cannot reach is a tool that makes an environment from an id written in a file, as registered
+(no prefix), and never imports the package that registered it: ManiSkill's
+``python -m mani_skill.trajectory.replay_trajectory`` reads ``env_id`` from the trajectory's
+JSON and calls ``gym.make`` on it. That is what this hook is for.
 
 How: ``sgbench-ids.pth`` in site-packages (written by ``scripts/setup.sh``, or
 ``python -m sgbench.tooling hook install``) loads this file, by path, at interpreter
