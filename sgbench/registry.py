@@ -110,7 +110,9 @@ class Registry(Generic[T]):
         self._lazy[name] = (path, description)
 
     def _resolve(self, name: str) -> None:
-        path, description = self._lazy.pop(name)
+        """Import a :meth:`register_lazy` name's object into the entries (it stays declared: entries
+        that a test restores to an earlier copy find it again)."""
+        path, description = self._lazy[name]
         obj = load_object(path)  # its module may register it itself (a decorator)
         if name not in self._entries:
             self.register(name, obj, description=description)
@@ -128,7 +130,6 @@ class Registry(Generic[T]):
                 here = f"{getattr(target, '__module__', '')}:{getattr(target, '__qualname__', '')}"
                 if here != self._lazy[name][0]:
                     raise ValueError(f"{self.kind} {name!r} is already registered (builtin, {self._lazy[name][0]})")
-            self._lazy.pop(name, None)
             self._entries[name] = Entry(name, target, description or _first_line(target), source)
             return target
 
@@ -167,8 +168,9 @@ class Registry(Generic[T]):
 
     def entries(self) -> list[Entry[T]]:
         self._load_entry_points()
-        for name in list(self._lazy):
-            self._resolve(name)
+        for name in self._lazy:
+            if name not in self._entries:
+                self._resolve(name)
         return [self._entries[n] for n in sorted(self._entries)]
 
     def entry(self, name: str) -> Entry[T]:

@@ -93,3 +93,36 @@ def test_task_registry_accepts_a_spec_path(tmp_path):
     assert get_task_spec(str(path)).name == "mine"
     with pytest.raises(RegistryError, match="unknown task 'nope'; valid tasks: pole, random-chairs, two-wall"):
         get_task_spec("nope")
+
+
+def test_a_lazy_entry_imports_its_module_at_first_use(monkeypatch):
+    """``register_lazy``: named and listed at once, imported when used; a restored copy of the entries finds it again."""
+    module = types.ModuleType("lazy_plugin_mod")
+    exec('class Thing:\n    """A thing imported late."""\n', module.__dict__)
+    imported = []
+
+    def find(name, *args, **kwargs):
+        imported.append(name)
+        return module
+
+    reg = Registry("thing")
+    reg.register_lazy("late", "lazy_plugin_mod:Thing")
+    monkeypatch.setattr("sgbench.registry._import_module", find)
+    assert reg.names() == ["late"] and "late" in reg and imported == []
+    saved = dict(reg._entries)
+    assert reg.get("late") is module.Thing and imported == ["lazy_plugin_mod"]
+    assert reg.entry("late").description == "A thing imported late."
+    reg._entries = saved  # as a test's scratch registry is restored
+    assert reg.get("late") is module.Thing and [e.name for e in reg.entries()] == ["late"]
+    with pytest.raises(ValueError, match="already registered"):
+        reg.register("late", object)
+
+
+def test_listing_the_agents_imports_nothing_of_training():
+    import subprocess
+
+    code = ("import sys; from sgbench.agents import AGENTS; assert 'sac-cirl' in AGENTS and 'dagger' in AGENTS; "
+            "print(sorted(m for m in sys.modules if m.startswith('sgbench.training')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
