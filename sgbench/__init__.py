@@ -1,8 +1,8 @@
 """sgbench: a benchmark suite for scene-graph-based robot navigation (SAPIEN / ManiSkill3).
 
 ``import sgbench`` registers the Gymnasium ids of the shipped tasks
-(``gym.make("sgbench/Pole-v0")``, ``builder=...`` for the scene-graph observation) and
-their ManiSkill ids (``gym.make("SGBench-Pole-v0")``); the simulator is imported only
+(``gym.make("sgbench/Pole-Paper-v0")``, ``builder=...`` for the scene-graph observation) and
+their ManiSkill ids (``gym.make("SGBench-Pole-Paper-v0")``); the simulator is imported only
 when an environment is made.
 """
 

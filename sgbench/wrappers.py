@@ -27,7 +27,7 @@ class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
         environment uses the default cache).
 
     The same observation is an option of the registered ids:
-    ``gym.make("sgbench/TwoWall-v0", builder="noisy", builder_options=..., max_nodes=...)``
+    ``gym.make("sgbench/TwoWall-Paper-v0", builder="noisy", builder_options=..., max_nodes=...)``
     (:func:`sgbench.sim.entry_points.navigation_env`), and ``env.spec`` re-makes it. Added
     by hand, the wrapper records its arguments too, so ``gym.make(env.spec)`` re-makes that
     stack as well.

@@ -1,6 +1,6 @@
 """The standard Gymnasium environment of every sgbench task.
 
-``gym.make("sgbench/Pole-v0", track="state")`` gives a plain ``gymnasium.Env``: numpy
+``gym.make("sgbench/Pole-Paper-v0", track="state")`` gives a plain ``gymnasium.Env``: numpy
 observations without a batch dimension, Python rewards and flags, seeding through
 ``reset(seed=...)`` as Gymnasium's rules say. Underneath runs the ManiSkill3 task
 :class:`sgbench.sim.env.SceneGraphNavEnv` on SAPIEN (one CPU environment).
@@ -47,7 +47,7 @@ class NavigationGymEnv(gym.Env):
     :param render_mode: ``None`` or ``"rgb_array"`` (a top-down SAPIEN view of the room).
     :param sim_options: extra keyword arguments for the ManiSkill environment.
     :param protocol: ``1`` (the paper's fixed scenes) or ``2`` (layouts that vary; the
-        ids ``sgbench/*-v1``); a spec path decides by itself.
+        ids ``sgbench/*-Layouts-v0``); a spec path decides by itself.
     :param split: protocol 2: which layouts ``reset`` draws from (``train``, ``val``,
         ``test``); training uses ``train`` only. ``reset(options={"layout": k})`` picks one.
     """

@@ -110,7 +110,7 @@ _OURS = {"sgbench", *PRELOAD}
 def add_forkserver_preload(*modules: str) -> None:
     """Add ``modules`` to what the forkserver imports before it forks workers, while its list
     is Python's default (``['__main__']``) or holds only sgbench's, and the server has not
-    started. ``import sgbench`` adds ``sgbench`` (so ``gym.make("sgbench/Pole-v0")`` works in
+    started. ``import sgbench`` adds ``sgbench`` (so ``gym.make("sgbench/Pole-Paper-v0")`` works in
     the workers of stable-baselines3's ``SubprocVecEnv`` from a notebook or pytest too); the
     first simulator adds :data:`PRELOAD`. A list the user set stays as it is."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
