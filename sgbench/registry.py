@@ -210,7 +210,7 @@ class Registry(Generic[T]):
         self._lazy: dict[str, tuple[str, str]] = {}
         """Built-ins not imported yet: name -> ("module:attr", description)."""
 
-    def register_lazy(self, name: str, target: str, description: str) -> None:
+    def register_lazy(self, name: str, target: str, description: str | None = None) -> None:
         """Register a built-in by where it lives (``"sgbench.agents.oracle:OracleAgent"``) without
         importing it: listed with ``description``, imported when first asked for (its module's
         decorator then registers the object itself)."""
@@ -337,3 +337,19 @@ def parse_options(pairs: list[str] | None) -> dict[str, Any]:
         except json.JSONDecodeError:
             options[key.strip()] = value
     return options
+
+
+def options_dict(options) -> dict:
+    """A plugin's options as a dict, from JSON text (a record's column), a dict or nothing."""
+    if isinstance(options, str):
+        return json.loads(options) if options.strip() else {}
+    return dict(options) if isinstance(options, dict) else {}
+
+
+def with_options(name: str, options) -> str:
+    """``name`` with its non-default options, e.g. ``sac-cirl (curriculum=false)``: rows of one
+    name but other options are other configurations and must read differently."""
+    options = options_dict(options)
+    if not options:
+        return str(name)
+    return f"{name} ({', '.join(f'{k}={json.dumps(v)}' for k, v in sorted(options.items()))})"

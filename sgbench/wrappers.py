@@ -27,7 +27,7 @@ class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
         environment uses the default cache).
 
     The same observation is an option of the registered ids:
-    ``gym.make("sgbench/TwoWall-v0", builder="noisy", builder_options=..., max_nodes=...)``
+    ``gym.make("sgbench/TwoWall-Paper-v0", builder="noisy", builder_options=..., max_nodes=...)``
     (:func:`sgbench.sim.entry_points.navigation_env`), and ``env.spec`` re-makes it. Added
     by hand, the wrapper records its arguments too, so ``gym.make(env.spec)`` re-makes that
     stack as well.
@@ -106,3 +106,14 @@ class SceneGraphObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         return self._extend(obs), reward, terminated, truncated, info
+
+    def get_state_dict(self) -> dict:
+        """The episode's state (:meth:`sgbench.sim.gym_env.NavigationGymEnv.get_state_dict`)."""
+        return self.env.unwrapped.get_state_dict()
+
+    def set_state_dict(self, state: dict) -> None:
+        """Restore a state of :meth:`get_state_dict`, the graph with it: the restored episode's
+        (its scene configuration and episode seed), as its reset built it."""
+        base = self.env.unwrapped
+        base.set_state_dict(state)
+        self._attach(base._info(base.sim.outcome()))

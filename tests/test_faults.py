@@ -162,6 +162,30 @@ def test_truncated_checkpoint_with_workers_is_refused_before_a_run_row(capsys, t
     assert not out.exists()
 
 
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_corrupted_checkpoint_bytes_are_refused_before_a_run_row(capsys, tmp_path, workers):
+    """Bytes changed inside a deflated member (the length is whole): zlib fails, not the zip's directory."""
+    ckpt = tmp_path / "ckpt" / "model.zip"
+    ckpt.parent.mkdir()
+    import random
+    import zipfile
+    import zlib
+
+    whole = bytearray((SHIPPED / "model.zip").read_bytes())
+    with zipfile.ZipFile(SHIPPED / "model.zip") as archive:
+        start = archive.getinfo("policy.pth").header_offset + 100  # inside the deflated weights
+    rng = random.Random(0)
+    whole[start:start + 256] = bytes(rng.randrange(256) for _ in range(256))
+    ckpt.write_bytes(bytes(whole))
+    with pytest.raises(zlib.error), zipfile.ZipFile(ckpt) as archive:  # the fault of the case: zlib's, not the zip's
+        archive.testzip()
+    shutil.copy(SHIPPED / "model.json", ckpt.parent / "model.json")
+    out = tmp_path / "out"
+    refused(capsys, evaluate(out, "--encoder", "scene", "--checkpoint", str(ckpt), "--workers", workers,
+                             agent="dagger"), str(ckpt), "truncated or corrupt", "--retrain")
+    assert not out.exists()
+
+
 def test_bad_sidecar_names_its_file(capsys, tmp_path):
     ckpt = tmp_path / "ckpt" / "model.zip"
     ckpt.parent.mkdir()
@@ -213,7 +237,7 @@ class GraphPolicy:
     refused(capsys, evaluate(out, "--encoder", "nan_encoder_eval:NanOnRealGraphs", "--episodes", "2",
                              agent="graph_policy:GraphPolicy"),
             "graph encoder 'nan_encoder_eval:NanOnRealGraphs'", "NaN/inf", "on a real graph", "(in episode pole-")
-    assert counts(out / "records.sqlite")[1] == 0  # no episode record: nothing a rerun takes for progress
+    assert counts(out / "records.sqlite") == (0, 0)  # no episode record, no run row of 0 episodes
 
 
 # ---------------------------------------------------------------------------- plugins
@@ -332,6 +356,7 @@ def test_a_foreign_file_in_place_of_the_database_is_refused(capsys, tmp_path):
 # ---------------------------------------------------------------------------- task specs
 def _spec(tmp_path: Path, name: str, edit) -> Path:
     path = tmp_path / name
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(edit((REPO / "tasks" / "pole.toml").read_text()))
     return path
 
@@ -343,6 +368,25 @@ def test_a_spec_under_a_builtin_name_with_other_content_is_refused(capsys, tmp_p
                      "--out", str(out), "--quiet"], str(spec), "names the built-in task 'pole'",
             "a name of its own")
     assert not out.exists()
+
+
+def test_a_spec_under_its_own_name_works_end_to_end_by_the_advice_printed(capsys, tmp_path):
+    """No episode set yet: the advice is a command that works, writes the set beside the spec, and evaluate finds it."""
+    import shlex
+
+    spec = _spec(tmp_path / "specs", "my.toml", lambda t: t.replace('name = "pole"', 'name = "my-pole"', 1))
+    shipped = sorted((REPO / "tasks").rglob("*"))
+    out = tmp_path / "out"
+    argv = ["evaluate", "--agent", "random", "--task", str(spec), "--text-encoder", "hashing", "--episodes", "2",
+            "--out", str(out), "--quiet"]
+    line = refused(capsys, argv, "no episode set for task 'my-pole'", f"sgbench episodes --task {spec}")
+    assert not out.exists()
+    advice = line.split("`")[1]
+    assert main(shlex.split(advice)[1:]) == 0, capsys.readouterr().err
+    assert (spec.parent / "my.episodes.json").exists()  # beside the spec, not in the project's tasks/
+    assert sorted((REPO / "tasks").rglob("*")) == shipped
+    assert main(argv) == 0, capsys.readouterr().err
+    assert counts(out / "records.sqlite") == (1, 2)
 
 
 @pytest.mark.parametrize("edit, field", [
@@ -415,6 +459,67 @@ def test_leaderboard_on_a_corrupt_database_or_a_csv(capsys, tmp_path):
     board = tmp_path / "board"
     refused(capsys, ["leaderboard", str(bad.parent), "--out", str(board)], str(bad), "not a sgbench record database")
     refused(capsys, ["leaderboard", str(csv), "--out", str(board)], str(csv), "not a sgbench record database")
+    assert not board.exists()
+
+
+@pytest.fixture
+def read_only_copy(tmp_path):
+    """``copy(folder)``: the folder's files in a location no one may write (a tmpfs remounted read-only as
+    root, else modes 0o444/0o555), as a records database on a read-only mount is."""
+    mounted = []
+
+    def copy(folder: Path) -> Path:
+        where = tmp_path / f"ro-{len(mounted)}"
+        root = os.geteuid() == 0
+        if root and not _mount_tmpfs(where, "size=8m"):
+            pytest.skip("root without mount: cannot make a read-only folder")
+        mounted.append(where)
+        shutil.copytree(folder, where, dirs_exist_ok=True)
+        if root:
+            assert subprocess.run(["mount", "-o", "remount,ro", str(where)], capture_output=True).returncode == 0
+        else:
+            for f in files_under(where):
+                f.chmod(0o444)
+            where.chmod(0o555)
+        return where
+
+    yield copy
+    for where in mounted:
+        if os.geteuid() == 0:
+            subprocess.run(["umount", "-l", str(where)], capture_output=True)
+        else:
+            where.chmod(0o755)
+
+
+def test_leaderboard_reads_a_valid_database_on_a_read_only_mount(capsys, tmp_path, read_only_copy):
+    assert main(evaluate(tmp_path / "records", "--episodes", "2")) == 0
+    ro = read_only_copy(tmp_path / "records")
+    before = {f.name: f.read_bytes() for f in files_under(ro)}
+    with pytest.raises(OSError):  # truly read-only
+        (ro / "probe").write_text("x")
+    board = tmp_path / "board"
+    assert main(["leaderboard", str(ro), "--no-committed", "--out", str(board)]) == 0, capsys.readouterr().err
+    assert "| random | - | - |" in (board / "pole-state-v1.md").read_text()
+    assert {f.name: f.read_bytes() for f in files_under(ro)} == before
+
+
+@pytest.mark.parametrize("edit, fragments", [
+    ("UPDATE meta SET value='2'", ["says protocol v1", "holds protocol v2's records", "leave this database out"]),
+    ("UPDATE meta SET value='2'; UPDATE runs SET protocol_version='2'",
+     ["protocol-v2 run with no split", "leave this database out"]),
+    ("UPDATE runs SET split='test'", ["protocol-v1 run with split 'test'", "v1 has no splits"]),
+    ("UPDATE meta SET value='2'; UPDATE runs SET protocol_version='2', split='test'",
+     ["has no layout id (protocol v1's)", "another protocol's episode"]),
+])
+def test_leaderboard_refuses_records_of_another_protocol_or_split(capsys, tmp_path, edit, fragments):
+    """A database whose meta, runs, splits and episodes disagree on the protocol: never a board of the wrong one."""
+    out = tmp_path / "records"
+    assert main(evaluate(out, "--episodes", "1")) == 0
+    with sqlite3.connect(out / "records.sqlite") as conn:
+        conn.executescript(edit)
+    board = tmp_path / "board"
+    refused(capsys, ["leaderboard", str(out), "--no-committed", "--out", str(board)], str(out / "records.sqlite"),
+            *fragments)
     assert not board.exists()
 
 

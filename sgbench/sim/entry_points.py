@@ -1,19 +1,21 @@
 """What the registered ids make (``gym.make`` loads these by name, so ``import sgbench``
 registers every id without importing SAPIEN).
 
-- :func:`navigation_env`: the Gymnasium ids (``sgbench/Pole-v0`` ...), with the scene
+- :func:`navigation_env`: the Gymnasium ids (``sgbench/Pole-Paper-v0`` ...), with the scene
   graph as an option: ``gym.make(id, builder="noisy", builder_options={...}, max_nodes=32)``
   gives the observation of :class:`sgbench.wrappers.SceneGraphObservation`, and since the
   option is part of the id's kwargs, ``gym.make(env.spec)``, ``gym.make_vec`` and
   stable-baselines3's ``make_vec_env(id, env_kwargs=...)`` ask for it by keyword.
-- :func:`maniskill_env`: the ManiSkill ids (``SGBench-Pole-v0`` ...), the batched-torch
+- :func:`maniskill_env`: the ManiSkill ids (``SGBench-Pole-Paper-v0`` ...), the batched-torch
   :class:`sgbench.sim.env.SceneGraphNavEnv`, registered as ManiSkill's ``register_env``
   registers its own tasks (ManiSkill's time-limit wrapper, no env checker).
+- The earlier ids (``sgbench/Pole-v0``, ``SGBench-Pole-v1`` ...) make what their new ids make,
+  through :class:`sgbench.sim.registration.DeprecatedId`.
 """
 
 from __future__ import annotations
 
-NAVIGATION_METADATA = {"render_modes": ["rgb_array"], "render_fps": 15}
+from sgbench.sim.registration import NAVIGATION_METADATA
 
 
 def navigation_env(builder: str | None = None, builder_options: dict | None = None, max_nodes: int | None = None,
@@ -50,3 +52,4 @@ def maniskill_env(**kwargs):
     from sgbench.sim.env import SceneGraphNavEnv
 
     return SceneGraphNavEnv(**kwargs)
+

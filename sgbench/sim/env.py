@@ -22,7 +22,8 @@ from mani_skill.utils.structs.types import SimConfig
 from sgbench.sim import episode as rules
 from sgbench.sim.backend import check_sim_backend
 from sgbench.sim.objects import SceneObject, ground_truth_objects
-from sgbench.sim.robot import CAMERA_LINK, ROBOT_RADIUS, DiffDriveBase
+from sgbench.sim.robot import CAMERA_LINK, ROBOT_RADIUS
+from sgbench.sim.robot_base import DiffDriveBase
 from sgbench.sim.layouts import LAYOUT_SPLITS, check_split, make_layout
 from sgbench.sim.scene import BuiltScene, build_scene, place_chairs, place_layout
 from sgbench.sim.spec import TaskSpec

@@ -1,6 +1,6 @@
 """The standard Gymnasium environment of every sgbench task.
 
-``gym.make("sgbench/Pole-v0", track="state")`` gives a plain ``gymnasium.Env``: numpy
+``gym.make("sgbench/Pole-Paper-v0", track="state")`` gives a plain ``gymnasium.Env``: numpy
 observations without a batch dimension, Python rewards and flags, seeding through
 ``reset(seed=...)`` as Gymnasium's rules say. Underneath runs the ManiSkill3 task
 :class:`sgbench.sim.env.SceneGraphNavEnv` on SAPIEN (one CPU environment).
@@ -47,7 +47,7 @@ class NavigationGymEnv(gym.Env):
     :param render_mode: ``None`` or ``"rgb_array"`` (a top-down SAPIEN view of the room).
     :param sim_options: extra keyword arguments for the ManiSkill environment.
     :param protocol: ``1`` (the paper's fixed scenes) or ``2`` (layouts that vary; the
-        ids ``sgbench/*-v1``); a spec path decides by itself.
+        ids ``sgbench/*-Layouts-v0``); a spec path decides by itself.
     :param split: protocol 2: which layouts ``reset`` draws from (``train``, ``val``,
         ``test``); training uses ``train`` only. ``reset(options={"layout": k})`` picks one.
     """
@@ -124,6 +124,28 @@ class NavigationGymEnv(gym.Env):
         if getattr(self, "sim", None) is not None:
             self.sim.close()
             self.sim = None
+
+    # ------------------------------------------------------------------ state (as on the ManiSkill ids)
+    def get_state_dict(self) -> dict:
+        """The episode's whole state, as the ManiSkill ids give it (batched torch tensors): the
+        simulator's (:meth:`sgbench.sim.env.SceneGraphNavEnv.get_state_dict`: actors,
+        articulations, controller and the ``task`` row) plus ``episode_seed``, a (1,) int64
+        tensor (what the episode's graph noise is drawn from)."""
+        import torch
+
+        state = self.sim.get_state_dict()
+        state["episode_seed"] = torch.tensor([int(getattr(self, "episode_seed", 0))], dtype=torch.int64)
+        return state
+
+    def set_state_dict(self, state: dict) -> None:
+        """Restore a state of :meth:`get_state_dict`: the next step continues it exactly (observation,
+        reward, success, time-out). Call it on ``env.unwrapped``; Gymnasium's ``TimeLimit`` wrapper
+        (of ``gym.make``) keeps its own step count, which a restore does not move."""
+        state = dict(state)
+        seed = state.pop("episode_seed", None)
+        if seed is not None:
+            self.episode_seed = int(seed.reshape(-1)[0]) if hasattr(seed, "reshape") else int(seed)
+        self.sim.set_state_dict(state)
 
     # ------------------------------------------------------------------ helpers
     @property

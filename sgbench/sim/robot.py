@@ -7,7 +7,9 @@ limits: ``v = (a0 + 1) / 2 * 1.2`` m/s and ``w = a1 * 0.4 * pi`` rad/s.
 
 The base is driven through three root joints (x, y in metres, yaw in radians, all in
 the map frame) by ManiSkill's ``PDBaseForwardVelController``, which turns (v, w) into
-joint velocity targets. ``qpos`` of those joints *is* the pose in the map frame.
+joint velocity targets. ``qpos`` of those joints *is* the pose in the map frame. The ManiSkill
+parts (the agent and its controller) are in :mod:`sgbench.sim.robot_base`, so that these limits
+import no ManiSkill, torch or SAPIEN.
 """
 
 from __future__ import annotations
@@ -37,17 +39,3 @@ def velocity_to_action(forward: float, yaw_rate: float) -> np.ndarray:
     a0 = 2.0 * np.clip(forward, 0.0, MAX_FORWARD_SPEED) / MAX_FORWARD_SPEED - 1.0
     a1 = np.clip(yaw_rate, -MAX_YAW_RATE, MAX_YAW_RATE) / MAX_YAW_RATE
     return np.array([a0, a1], dtype=np.float32)
-
-
-_MANISKILL_PARTS = ("DiffDriveVelController", "DiffDriveVelControllerConfig", "DiffDriveBase")
-"""The ManiSkill agent and controller (:mod:`sgbench.sim.robot_base`): imported when first asked for,
-so the robot's constants above (the planner's, the protocol's) import no ManiSkill, torch or SAPIEN."""
-
-
-def __getattr__(name: str):
-    if name in _MANISKILL_PARTS:
-        from sgbench.sim import robot_base
-
-        return getattr(robot_base, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
