@@ -98,7 +98,7 @@ def check_board_fit(frame: pd.DataFrame, meta_version: str | None, source) -> No
     theirs: a run of another protocol than its database's (``meta``), a protocol-2 run without a val or
     test split, a protocol-1 run with one, or episodes of the other protocol (v2's carry a layout id,
     v1's none) under a run."""
-    from sgbench.protocol import EVAL_SPLITS
+    from sgbench.protocol import EVAL_SPLITS, is_fresh_split
 
     if frame.empty:
         return
@@ -116,10 +116,11 @@ def check_board_fit(frame: pd.DataFrame, meta_version: str | None, source) -> No
         if version == "1" and sp is not None:
             raise ProtocolError(f"{source}: run {r.run_id} is a protocol-v1 run with split {sp!r}, but v1 has no "
                                 f"splits: it would land on the wrong board; {leave_out}")
-        if version != "1" and sp not in EVAL_SPLITS:
+        if version != "1" and sp not in EVAL_SPLITS and not is_fresh_split(sp):
             raise ProtocolError(f"{source}: run {r.run_id} is a protocol-v{version} run with "
                                 f"{'no split' if sp is None else f'split {sp!r}'} (v{version}'s boards are "
-                                f"{' and '.join(EVAL_SPLITS)}): it would land on no board of its own; {leave_out}")
+                                f"{' and '.join(EVAL_SPLITS)}, and fresh layouts' <split>-fresh<K>-seed<S>): it "
+                                f"would land on no board of its own; {leave_out}")
     mixed = frame[(frame["protocol_version"].astype(str) == "1") != layout.isna()]
     if not mixed.empty:
         r = mixed.iloc[0]

@@ -247,6 +247,13 @@ def fresh_split_label(split: str, k: int, seed: int) -> str:
     return f"{split}-fresh{int(k)}-seed{int(seed)}"
 
 
+def is_fresh_split(label) -> bool:
+    """Whether a records split label is a fresh set's (:func:`fresh_split_label`): its own board."""
+    import re
+
+    return isinstance(label, str) and re.fullmatch(r"(val|test)-fresh\d+-seed\d+", label) is not None
+
+
 def fresh_episode_set(task: str, k: int, seed: int = 0, split: str = "test", levels=DISTANCE_LEVELS) -> EpisodeSet:
     """An episode set on ``k`` layouts drawn (with ``seed``) from ``split``'s id range but outside its
     frozen set, made as the frozen sets are (one episode per distance level on each). Seeded: the
