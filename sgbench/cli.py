@@ -128,9 +128,12 @@ def _cmd_demo(args) -> int:
     where = f"protocol v2, {split} split" if split else "protocol v1"
     print(f"sgbench demo: {', '.join(agents)} on {args.task!r} ({where}, {args.workers} workers), from shipped "
           f"checkpoints, no training; records in {out}/, board in {out / 'leaderboard'}/", flush=True)
+    from sgbench.validity import REFERENCE_SETTINGS
+
     for agent in agents:
+        options = REFERENCE_SETTINGS.get(args.task, {}).get(agent, {}) if split else {}
         config = EvalConfig(task=args.task, agent=agent, workers=args.workers, out=str(out / agent),
-                            episodes=args.episodes, protocol=args.protocol, split=split)
+                            episodes=args.episodes, protocol=args.protocol, split=split, agent_options=dict(options))
         if agent in TRAINED_AGENTS:  # the shipped checkpoints only: the demo never trains
             seeds = _demo_seeds(args.task, agent, args.protocol)
             if not seeds:
@@ -280,10 +283,11 @@ def _cmd_bench(args) -> int:
 BENCHMARKS = ("env", "graph", "eval", "train", "leaderboard", "startup", "speeds")
 """What ``sgbench bench`` times."""
 
-DEMO_AGENTS = ("oracle", "prior-goal", "dagger")
+DEMO_AGENTS = ("oracle", "prior-search", "dagger")
 """The demo's agents, in board order: the privileged planner (the ceiling), the graph-free floor
-(v2's reference agents: add ``spin``, ``sweep`` and ``prior-search`` here as they land) and a shipped
-trained agent (its scene-encoder checkpoints in ``baselines/checkpoints/``)."""
+(``prior-search``, the best reference agent on every v2 val set, with the task's chosen settings,
+:data:`sgbench.validity.REFERENCE_SETTINGS`) and a shipped trained agent (its scene-encoder
+checkpoints in ``baselines/checkpoints/``)."""
 
 REGISTRIES = {
     "tasks": ("sgbench.sim.tasks", "TASKS"),

@@ -356,12 +356,12 @@ def _markdown_table(table: pd.DataFrame) -> str:
     for _, r in table.iterrows():
         budget = f"{r['budget']:,}" + (" †" if r["nonstandard_budget"] else "")
         lines.append("| " + " | ".join([
-            r["agent"] + (" ◊" if r.get("uncommitted", False) else ""), r["builder"], r["encoder"],
-            *([r["split"]] if "split" in table else []),
+            r["agent"], r["builder"], r["encoder"], *([r["split"]] if "split" in table else []),
             _fmt(r["SR@2"]), _fmt(r["SR@2.4"]), _fmt(r["SR@3"]),
             f"{_fmt(r['SR'])} [{_fmt(r['SR_lo'])}, {_fmt(r['SR_hi'])}]", *_seed_aware_cells(r), str(r.get("vs_floor", "")),
             _fmt(r["SR_seed_std"]),
-            _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]), str(r["seeds"]),
+            _fmt(r["SPL"], pct=False), _fmt(r["collisions"]), _fmt(r["time_outs"]),
+            str(r["seeds"]) + (" ◊" if r.get("uncommitted", False) else ""),
             _episodes_cell(r), budget]) + " |")
     return "\n".join(lines)
 
@@ -483,7 +483,8 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path, tables: dict | N
              "the 95% interval is Wilson's, pooled over the seeds' episodes; 'seed std' is the spread of SR "
              "over training seeds; † marks a training budget other than the task's standard one; 'episodes' is per seed, "
              "and ‡ marks a partial episode set (`--episodes K`), listed after the full-set rows and not ranked "
-             "with them; ◊ marks a row some of whose records were made by code with uncommitted changes (its "
+             "with them; ◊ beside its seeds marks a row some of whose records were made by code with uncommitted "
+             "changes (its "
              "`code_version` ends in `.dirty`): re-evaluate its checkpoint from a commit to reproduce it.\n")
     intro += f"\n{STATS_EXPLANATION}\n"
     readme = out / "README.md"

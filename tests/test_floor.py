@@ -173,3 +173,20 @@ def test_validity_lists_the_reference_family_and_takes_the_floor_as_their_best(t
     md, = [p for p in write_validity([summary], family, tmp_path / "out") if p.suffix == ".md"]
     text = md.read_text()
     assert f"**{floor[0]['agent']}** (floor)" in text and "| pole | val | 5 (6) |" in text
+
+
+def test_rows_recorded_from_uncommitted_code_are_marked():
+    from sgbench.leaderboard import markdown_table
+
+    rows = []
+    for config, version in (("a", "0.1.0+abc1234"), ("b", "0.1.0+abc1234.dirty")):
+        for e in range(4):
+            rows.append(dict(run_id=f"{config}-s0", episode_id=f"e{e}", seed=0, layout=e, start_distance=2.0,
+                             heading_error=0.3, success=e % 2, spl=0.5, collision=0, time_out=0, steps=100,
+                             agent="random", builder="-", encoder="-", budget=0, standard_budget=0,
+                             protocol_version="2", track="state", task="pole", config_hash=config, split="test",
+                             code_version=version))
+    table = leaderboard_tables(pd.DataFrame(rows))[("2", "state", "pole")].set_index("config_hash")
+    assert not table.loc["a", "uncommitted"] and table.loc["b", "uncommitted"]
+    lines = markdown_table(table.reset_index()).splitlines()[2:]
+    assert sum("| 1 ◊ |" in line for line in lines) == 1
