@@ -589,11 +589,18 @@ def _cmd_leaderboard(args) -> int:
 
     check_out_folder(args.out)  # before minutes of bootstraps, not after
     paths = list(args.records) or ([Path("runs")] if Path("runs").exists() else [])
+    wanted = None
     if not args.no_committed:  # the board's own rows, so a new run sits beside them without retraining
-        paths += _committed_paths(load_records(paths) if paths else None)
+        mine_only = load_records(paths) if paths else None
+        paths += _committed_paths(mine_only)
+        if mine_only is not None and not mine_only.empty:
+            wanted = set(zip(mine_only["protocol_version"].astype(str), mine_only["task"]))
     if not paths:
         raise ValueError("no records: give record databases or folders (e.g. runs/eval), or leave out --no-committed")
     frame = load_records(paths)
+    if wanted is not None:  # the tasks of the user's records only (the reference records hold every task)
+        keep = [(str(v), t) in wanted for v, t in zip(frame["protocol_version"], frame["task"])]
+        frame = frame[keep].reset_index(drop=True)
     tables = leaderboard_tables(frame)
     committed = set(frame.loc[frame["source"].map(_is_committed), "config_hash"]) if len(frame) else set()
     mine = set(frame.loc[~frame["source"].map(_is_committed), "config_hash"]) if len(frame) else set()
@@ -614,7 +621,10 @@ def _committed_paths(mine) -> list[Path]:
     if mine is None or mine.empty:
         return [p for p in COMMITTED_RECORDS if p.exists()]
     wanted = {(str(v), str(t)) for v, t in zip(mine["protocol_version"], mine["task"])}
-    return [roots[v] / t for v, t in sorted(wanted) if v in roots and (roots[v] / t).is_dir()]
+    tasks = [roots[v] / t for v, t in sorted(wanted) if v in roots and (roots[v] / t).is_dir()]
+    # the reference agents' records hold every task of their board: the caller keeps the wanted tasks
+    references = sorted({roots[v] / "reference" for v, _ in wanted if v in roots and (roots[v] / "reference").is_dir()})
+    return tasks + references
 
 
 def _is_committed(source: str) -> bool:
