@@ -221,42 +221,6 @@ def leaderboard_tables(frame: pd.DataFrame) -> dict[tuple[str, str, str], pd.Dat
     return tables
 
 
-def success_by_distance(g: pd.DataFrame) -> pd.DataFrame:
-    out = []
-    for level, gl in g.groupby("start_distance"):
-        k, n = int(gl["success"].sum()), len(gl)
-        lo, hi = wilson_interval(k, n)
-        out.append(dict(distance=level, SR=k / n, lo=lo, hi=hi, n=n))
-    return pd.DataFrame(out)
-
-
-def plot_success_vs_distance(g: pd.DataFrame, title: str, path: Path) -> Path:
-    """SR against the initial distance error, one line per configuration, 95% Wilson bands."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for _, c in g.groupby("config_hash"):
-        first = c.iloc[0]
-        curve = success_by_distance(c)
-        label = f"{first['agent']} / {first['builder']} / {first['encoder']}"
-        line, = ax.plot(curve["distance"], curve["SR"], marker="o", label=label)
-        ax.fill_between(curve["distance"], curve["lo"], curve["hi"], color=line.get_color(), alpha=0.15)
-    for level in PAPER_LEVELS:
-        ax.axvline(level, color="grey", lw=0.6, ls=":")
-    ax.set_xlabel("initial distance error R (m)")
-    ax.set_ylabel("success rate (95% Wilson interval)")
-    ax.set_ylim(-0.02, 1.02)
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    _atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
-    return path
-
-
 def _atomic(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
@@ -375,13 +339,18 @@ def write_paper_comparison(frame: pd.DataFrame, out: Path) -> tuple[list[Path], 
     return [md, csv], text
 
 
-def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path, tables: dict | None = None) -> list[Path]:
-    """Write per-table Markdown, CSV and PNG, the records summary and ``README.md``; ``tables``: the
-    :func:`leaderboard_tables` of ``frame`` where the caller has them already (they are not made twice)."""
+def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path, tables: dict | None = None,
+                      html: bool = False) -> list[Path]:
+    """Write per-table Markdown, CSV, PNG and SVG (:mod:`sgbench.viz.board_plots`), the summary figures,
+    the records summary and ``README.md``; with ``html``, ``index.html`` too (:mod:`sgbench.html_board`);
+    ``tables``: the :func:`leaderboard_tables` of ``frame`` where the caller has them already (they are
+    not made twice)."""
     out = Path(out_dir)
     written: list[Path] = []
     sections = []
     tables = leaderboard_tables(frame) if tables is None else tables
+    from sgbench.viz.board_plots import plot_board, write_summaries
+
     for (version, track, task), whole in sorted(tables.items()):
         g_all = frame[(frame["protocol_version"].astype(str) == version) & (frame["track"] == track)
                       & (frame["task"] == task)]
@@ -397,9 +366,14 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path, tables: dict | N
             md = out / f"{stem}.md"
             _atomic(md, lambda tmp: Path(tmp).write_text(md_text + "\n"))
             what = f"{task} ({track} track, protocol v{version}" + (f", {split} split)" if split else ")")
-            png = plot_success_vs_distance(g, what, out / f"{stem}.png")
-            written += [md, csv, png]
+            written += [md, csv, *plot_board(table, g, what, out / f"{stem}.png", version, task)]
             sections.append(f"## {what}\n\n{md_text}\n\n![{stem}]({stem}.png)\n")
+    summaries = write_summaries(tables, out)  # one figure per protocol: every row's SR and interval per task
+    written += summaries
+    if summaries:
+        sections.insert(0, "## Every row at a glance\n\nSR with its seed-aware 95% interval, one panel per task "
+                           "(protocol v2: the test split):\n\n"
+                        + "\n".join(f"![{p.stem}]({p.name})" for p in summaries if p.suffix == ".png") + "\n")
     if not frame.empty:
         # the checkpoint's hash names the agent file behind each run; untrained agents have none
         keys = ["protocol_version", "track", "task", "agent", "builder", "encoder", "seed", "budget",
@@ -450,4 +424,8 @@ def write_leaderboard(frame: pd.DataFrame, out_dir: str | Path, tables: dict | N
     body = intro + "\n" + ("\n".join(sections) if sections else "No records yet.\n") + notes
     _atomic(readme, lambda tmp: Path(tmp).write_text(body))
     written.append(readme)
+    if html:
+        from sgbench.html_board import write_html_board
+
+        written.append(write_html_board(frame, tables, out / "index.html", figures=written))
     return written
