@@ -596,7 +596,7 @@ def _cmd_leaderboard(args) -> int:
     for (version, track, task), table in sorted(tables.items()):  # the user's rows beside the committed ones
         print(f"\n{task} ({track} track, protocol v{version})\n"
               f"{markdown_table(table, mine=mine if committed and mine else None, committed=committed)}")
-    for path in write_leaderboard(frame, args.out, tables=tables):
+    for path in write_leaderboard(frame, args.out, tables=tables, html=args.html):
         print(f"wrote {path}")
     return 0
 
@@ -875,6 +875,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "leaderboard/v2/records/)")
     p.add_argument("--out", default="out/leaderboard",
                    help="folder for the tables and plots (the committed boards: scripts/publish.sh)")
+    p.add_argument("--html", action="store_true",
+                   help="also write OUT/index.html: every board on one static page (tabs, sortable columns, the "
+                        "figures, links to each row's records, config and checkpoints; no server, no network)")
     p.set_defaults(func=_cmd_leaderboard)
 
     p = command("robustness", "(protocol 2, test) success rate against graph quality: sweep the noisy "

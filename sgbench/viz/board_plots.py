@@ -162,7 +162,16 @@ def _save(fig, path: Path, **kwargs) -> list[Path]:
 
 def plot_board(table: pd.DataFrame, records: pd.DataFrame, title: str, path: str | Path,
                protocol: str, task: str) -> list[Path]:
-    """One board's figure: ``path`` (PNG) and the SVG beside it (see the module docstring).
+    """One board's figure (:func:`draw_board`): ``path`` (PNG) and the SVG beside it."""
+    plt = _pyplot()
+    fig = draw_board(table, records, title, protocol, task)
+    written = _save(fig, Path(path), bbox_inches="tight", pad_inches=0.08)
+    plt.close(fig)
+    return written
+
+
+def draw_board(table: pd.DataFrame, records: pd.DataFrame, title: str, protocol: str, task: str):
+    """One board's figure as a matplotlib Figure (see the module docstring).
 
     ``table``: the board's rows (one protocol, track, task and split); ``records``: its
     per-episode records with every start distance; ``protocol``: "1" or "2"."""
@@ -219,9 +228,7 @@ def plot_board(table: pd.DataFrame, records: pd.DataFrame, title: str, path: str
     if learned or oracle or floor is not None:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7.5, frameon=False,
                   title=f"agent / builder / encoder{note}", title_fontsize=7.5, alignment="left")
-    written = _save(fig, Path(path), bbox_inches="tight", pad_inches=0.08)
-    plt.close(fig)
-    return written
+    return fig
 
 
 def summary_rows(tables: dict, version: str, track: str, split: str | None) -> pd.DataFrame:
