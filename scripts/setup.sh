@@ -3,7 +3,8 @@
 #
 # Does, each step only where it is missing:
 #   1. system packages: libusb-1.0-0 (open3d imports it), python3-venv where the
-#      interpreter lacks ensurepip;
+#      interpreter lacks ensurepip, chromium and chromium-driver (the test of the
+#      static leaderboard page opens it in headless Chromium; SGBENCH_NO_BROWSER=1 skips them);
 #   2. a virtual environment in .venv (override with SGBENCH_VENV);
 #   3. PyTorch: a CPU build on a machine without an NVIDIA driver (an unpinned
 #      `torch` would pull a multi-GB CUDA build);
@@ -41,6 +42,10 @@ if command -v dpkg-query >/dev/null; then
   if ! "$python" -c "import ensurepip, venv" 2>/dev/null; then
     pyver="$("$python" -c 'import sys; print(f"{sys.version_info[0]}.{sys.version_info[1]}")')"
     apt_install "the interpreter has no venv/ensurepip" "python${pyver}-venv"
+  fi
+  if [ "${SGBENCH_NO_BROWSER:-0}" != 1 ] && ! { have_deb chromium && have_deb chromium-driver; }; then
+    apt_install "tests/test_board_page.py opens the leaderboard page in headless Chromium" chromium chromium-driver \
+      || say "no Debian chromium/chromium-driver here: the browser test of tests/test_board_page.py will skip"
   fi
 fi
 
