@@ -1,18 +1,13 @@
-"""The README's examples run as written."""
-
-import re
-from pathlib import Path
+"""The user docs' examples (README.md and the site's pages, docs/*.md) run as written."""
 
 import torch
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-
 
 def _block(marker: str) -> str:
-    text = README.read_text()
-    match = re.search(re.escape(marker) + r".*?```python\n(.*?)```", text, re.S)
-    assert match, f"README has no python block after {marker!r}"
-    return match.group(1)
+    """The example after ``marker``, the same in README.md and the docs pages that have it (tests/doc_examples.py)."""
+    from doc_examples import example_block
+
+    return example_block(marker)
 
 
 def test_custom_encoder_example_runs_and_is_short(scratch_registries):
@@ -43,10 +38,16 @@ def test_sb3_example_builds_a_model(make_env, scratch_registries):
     scope["env"].close()
 
 
+def _example(marker: str, lang: str) -> str:
+    from doc_examples import example_block
+
+    return example_block(marker, lang)
+
+
 def _toml_block(marker: str) -> str:
-    match = re.search(re.escape(marker) + r".*?```toml\n(.*?)```", README.read_text(), re.S)
-    assert match, f"README has no toml block after {marker!r}"
-    return match.group(1)
+    from doc_examples import example_block
+
+    return example_block(marker, "toml")
 
 
 def test_custom_builder_example_runs(scratch_registries, capsys):
@@ -133,7 +134,7 @@ def test_the_days_commands_parse_as_written():
 
     from sgbench.cli import build_parser, parse_args
 
-    block = re.search(r"<!-- example: the day.*?```bash\n(.*?)```", README.read_text(), re.S).group(1)
+    block = _example("<!-- example: the day", "bash")
     commands = [shlex.split(c.split("#")[0].strip()) for c in block.replace("\\\n", " ").splitlines() if c.strip()]
     assert [c[0] for c in commands] == [".venv/bin/sgbench"] * 3
     for argv in commands:

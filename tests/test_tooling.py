@@ -482,11 +482,10 @@ def test_tooling_check_makes_each_id(capsys):
 
 # ---------------------------------------------------------------------- the README's examples
 def _readme_block(marker: str) -> str:
-    import re
+    """The example after ``marker``, the same in README.md and the docs pages that have it (tests/doc_examples.py)."""
+    from doc_examples import example_block
 
-    match = re.search(re.escape(marker) + r".*?```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
-    assert match, f"README has no python block after {marker!r}"
-    return match.group(1)
+    return example_block(marker)
 
 
 def test_readme_gym_graph_option_example_runs():

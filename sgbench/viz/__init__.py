@@ -1,0 +1,1 @@
+"""Figures: maps, scene graphs, training curves, curriculum outcomes and the leaderboard's boards."""
