@@ -51,20 +51,17 @@ def test_a_docs_link_into_the_repository_is_rewritten_for_the_site_and_a_broken_
 
 
 def test_every_page_is_in_the_nav_and_every_example_has_one_text():
-    from doc_examples import DOC_FILES, example_blocks
+    from doc_examples import DOC_FILES, example_block
 
     nav = (ROOT / "mkdocs.yml").read_text()
     for page in sorted((ROOT / "docs").glob("*.md")):
         assert f": {page.name}\n" in nav, f"docs/{page.name} is not in mkdocs.yml's nav"
     markers = {m for path in DOC_FILES for m in re.findall(r"<!-- example: [\w-]+", path.read_text())}
     assert {"<!-- example: custom-encoder", "<!-- example: python-api", "<!-- example: gym-graph-option"} <= markers
-    for marker in markers:  # the docs pages that carry an example carry the README's text of it
-        lang = "bash" if "the-day" in marker or marker.endswith("the") else None
-        for kind in ([lang] if lang else ["python", "toml", "bash"]):
-            blocks = example_blocks(marker, kind) if all(
-                re.search(re.escape(marker) + r".*?```" + kind, p.read_text(), re.S) for p in DOC_FILES
-                if marker in p.read_text()) else {}
-            assert len(set(blocks.values())) <= 1, f"{marker}: {kind} blocks differ between {sorted(blocks)}"
+    for marker in markers:  # every file that carries an example carries the same text of it
+        text = next(p.read_text() for p in DOC_FILES if marker in p.read_text())
+        kind = re.search(re.escape(marker) + r".*?```(\w+)", text, re.S).group(1)
+        example_block(marker, kind)
 
 
 def test_the_site_builds_in_strict_mode(tmp_path):
