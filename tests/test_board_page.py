@@ -94,6 +94,11 @@ def test_a_board_figure_follows_the_style(frame):
     curve = board_plots.distance_curve(g[g["config_hash"] == target["config_hash"]], target["config_hash"], "test")
     assert (curve["lo"] <= curve["SR"]).all() and (curve["SR"] <= curve["hi"]).all()
     assert curve.set_index("distance").loc[1.0, "SR"] == 1.0 and curve["seeds"].eq(2).all()
+    from sgbench.stats import row_seed, seed_aware
+
+    at = g[(g["config_hash"] == target["config_hash"]) & (g["start_distance"] == 2.4)]
+    s = seed_aware(at, seed=row_seed(target["config_hash"], "test@2.4"))
+    assert list(curve.set_index("distance").loc[2.4, ["SR", "lo", "hi"]]) == pytest.approx([s.SR, s.SR_lo, s.SR_hi])
     plt.close(fig)
     v1 = board_plots.draw_board(table, g, "v1", "1", "pole")
     assert not any("scored" in t.get_text() for t in v1.axes[0].texts)  # v1 counts every start

@@ -100,13 +100,17 @@ def _full_set_records(records: pd.DataFrame) -> pd.DataFrame:
 def distance_curve(records: pd.DataFrame, config_hash: str, split: str = "") -> pd.DataFrame:
     """One row's SR per start distance with its seed-aware 95% interval (fractions): columns
     ``distance`` (m), ``SR``, ``lo``, ``hi``, ``episodes`` (per seed), ``seeds``."""
-    from sgbench.stats import row_seed, seed_aware
+    from sgbench.stats import CONFIDENCE, REPS, bootstrap_per_seed_rates, row_seed, score_array
 
     out = []
+    tail = 100 * (1 - CONFIDENCE) / 2
     for level, at in records.groupby(records["start_distance"].astype(float).round(6)):
-        s = seed_aware(at, seed=row_seed(config_hash, f"{split}@{level:g}"))
-        out.append(dict(distance=float(level), SR=s.SR, lo=s.SR_lo, hi=s.SR_hi, seeds=s.seeds,
-                        episodes=at["episode_id"].nunique()))
+        # sgbench.stats.seed_aware's SR and interval (the same draws), without its IQM
+        arr = score_array(at)
+        replicates = bootstrap_per_seed_rates(arr, REPS, row_seed(config_hash, f"{split}@{level:g}")).mean(axis=1)
+        lo, hi = np.percentile(replicates, [tail, 100 - tail])
+        out.append(dict(distance=float(level), SR=float(arr.scores.mean()), lo=float(lo), hi=float(hi),
+                        seeds=len(arr.seeds), episodes=at["episode_id"].nunique()))
     return pd.DataFrame(out, columns=["distance", "SR", "lo", "hi", "seeds", "episodes"])
 
 
