@@ -46,7 +46,7 @@ def records(tmp_path_factory) -> Path:
                     folder.mkdir(parents=True, exist_ok=True)
                     checkpoint.write_bytes(f"{builder}-{encoder}-{seed}".encode())
                 run = _run(agent, builder, encoder, seed, split, checkpoint)
-                with RecordStore(folder / split / "records.sqlite") as store:
+                with RecordStore(folder / split / "records.sqlite", "2") as store:
                     store.ensure_run(run)
                     for layout in range(layouts):
                         for level in LEVELS:
