@@ -70,4 +70,4 @@ for db in "$GRID"/*/*/records.sqlite ${REFERENCE:+"$REFERENCE"/*/records.sqlite}
   fi
   pack "$plain" "$dest"
 done
-"$SGBENCH" leaderboard "$DEST" --no-committed --out "$BOARD"
+"$SGBENCH" leaderboard "$DEST" --no-committed --html --out "$BOARD"
