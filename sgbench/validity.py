@@ -39,7 +39,7 @@ MIN_BLOCKED = 0.3
 """...and, on a chair task, chairs block at least this share of chair-free paths."""
 FAMILY = ("spin", "sweep", "prior-search", "prior-goal", "oracle")
 """The reference agents ``validity`` plays (the learned ``none`` rows come from the records)."""
-KNOWS = {"spin": "pose", "sweep": "pose", "prior-search": "pose, command, train layouts",
+KNOWS = {"spin": "nothing", "sweep": "pose", "prior-search": "pose, command, train layouts",
          "prior-goal": "pose, command, train layouts, floor plan", "oracle": "floor plan, target (ceiling)"}
 """What each reference agent sees beyond its velocity (none sees the graph)."""
 REFERENCE_SETTINGS: dict[str, dict[str, dict]] = {
