@@ -78,3 +78,13 @@ def test_the_site_builds_in_strict_mode(tmp_path):
     assert 'href="../leaderboard/v2/"' in protocols  # the repository's board, inside the site
     assert (site / "leaderboard" / "v2" / "index.html").exists()
     assert (site / "leaderboard" / "v2" / "pole-state-v2-test.png").exists()
+
+
+def test_the_readme_is_short_and_undated():
+    """A newcomer's README: under about 250 lines, the two commands first, nothing dated."""
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert len(text.splitlines()) <= 250
+    assert text.split("```bash\n", 1)[1].startswith("make demo") and "make test" in text.split("```", 3)[1]
+    assert not re.search(r"\b20\d\d-\d\d-\d\d\b", text), "a date in the README: history goes in CHANGELOG.md"
