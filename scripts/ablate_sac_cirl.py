@@ -104,7 +104,7 @@ def training_log(folder: Path) -> Path | None:
 
 def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.DataFrame:
     from sgbench.curriculum import Curriculum
-    from sgbench.leaderboard import load_records
+    from sgbench.leaderboard import load_records, scored_records
     from sgbench.stats import seed_aware
     from sgbench.viz.curriculum_outcomes import level_name, level_outcomes, load_episodes, run_curriculum
 
@@ -115,7 +115,7 @@ def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.D
                    seeds_done=len(done))
         if done:
             records = load_records([out / variant / f"seed{s}" / "records.sqlite" for s in done])
-            records = records[records["split"] == SPLIT]
+            records = scored_records(records[records["split"] == SPLIT], "2", TASK)  # the board's scored episodes
             stats = seed_aware(records)
             row.update(val_SR=100 * stats.SR, val_SR_lo=100 * stats.SR_lo, val_SR_hi=100 * stats.SR_hi,
                        per_seed=" / ".join(f"{100 * v:.1f}" for v in stats.per_seed),
@@ -139,7 +139,8 @@ def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.D
     frame = pd.DataFrame(rows)
     frame.to_csv(out / "summary.csv", index=False)
     lines = [f"# sac-cirl ablation on val ({TASK}, protocol {PROTOCOL}, {BUILDER} graphs, {ENCODER} encoder)", "",
-             f"Standard budget, val split only ({full} episodes a seed); SR with its seed-aware 95% interval; level "
+             f"Standard budget, val split only ({full} episodes a seed); SR and collisions of the scored episodes (starts "
+             "beyond 1.35 m) with the seed- and layout-aware 95% interval; level "
              "reached and collision share (% of the policy's own episodes) at level 2 (1.0 m, 60°; with the authors' "
              "start or steps, level 2 is that ladder's second level) per seed. Written by `scripts/ablate_sac_cirl.py`.",
              "", "| variant | overrides | source | seeds | val SR [95%] | per seed | collisions (val) | "
