@@ -134,7 +134,7 @@ def _existing(path, roots) -> Path | None:
 def _row_records(g: pd.DataFrame, row) -> pd.DataFrame:
     """The records behind one board row: its configuration's, and of those the seeds of its coverage
     (a partial row: the seeds that played part of the set; a full row: those that played all of it)."""
-    from sgbench.leaderboard import PARTIAL_SUFFIX
+    from sgbench.records import PARTIAL_SUFFIX
 
     config = str(row["config_hash"]).removesuffix(PARTIAL_SUFFIX)
     mine = g[g["config_hash"] == config]
@@ -301,7 +301,7 @@ def render_html_board(frame: pd.DataFrame, tables: dict, page_dir: str | Path, f
 def write_html_board(frame: pd.DataFrame, tables: dict, path: str | Path, figures=None) -> Path:
     """Write the page (:func:`render_html_board`) to ``path`` atomically; ``figures``: paths of the
     figures written beside it (their PNGs are shown)."""
-    from sgbench.leaderboard import _atomic
+    from sgbench.files import write_atomic as _atomic
 
     path = Path(path)
     shown = {Path(p).name: Path(p) for p in (figures or []) if Path(p).suffix == ".png"}

@@ -23,7 +23,7 @@ import pandas as pd
 
 from sgbench.files import write_atomic as _atomic
 from sgbench.protocol import ProtocolError, is_scored, success_distance_of, wilson_interval
-from sgbench.records import TRAIN_KEYS
+from sgbench.records import PARTIAL_SUFFIX, TRAIN_KEYS
 from sgbench.registry import options_dict as _options_dict
 from sgbench.registry import with_options as _with_options
 from sgbench.stats import (STATS_EXPLANATION, floor_columns, has_splits, seed_aware_columns, split_labels,
@@ -219,8 +219,7 @@ def _coverage(g: pd.DataFrame) -> dict:
     return dict(set_size=size, partial=bool(size > 0 and (per_seed < size).any()))
 
 
-PARTIAL_SUFFIX = "+partial"
-"""Appended to the ``config_hash`` of a configuration's partial-set seeds when it also has full-set ones."""
+
 
 
 def _partial_seeds_apart(g: pd.DataFrame) -> pd.DataFrame:

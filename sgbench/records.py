@@ -79,6 +79,11 @@ GRAPH_QUALITY_COLUMNS = ("graph_node_precision", "graph_node_recall", "graph_box
 NULL for agents without graphs and for records made before they were kept."""
 
 
+PARTIAL_SUFFIX = "+partial"
+"""Appended to the ``config_hash`` of a configuration's partial-set seeds when it also has full-set ones
+(a board row of their own: :func:`sgbench.leaderboard.leaderboard_tables`)."""
+
+
 TRAIN_KEYS = ("train_builder", "train_builder_options")
 """Agent-option keys that say what a trained agent was trained on, where it plays other graphs
 (``sgbench robustness``): the same agent otherwise, e.g. for its graph-free reference."""

@@ -209,7 +209,7 @@ def test_the_researchers_day(tmp_path, monkeypatch, capsys):
     assert "nearest-node  The node nearest the robot" in capsys.readouterr().out
     day = ["evaluate", "--protocol", "2", "--task", "all", "--agent", "dagger", "--encoder", "my_enc.py:NearestNode",
            "--seeds", "0", "--budget", "60", "--hyper", "learning_starts=20", "--hyper", "distill_steps=5",
-           "--hyper", "distill_net_arch=[8]", "--episodes", "1", "--text-encoder", "hashing", "--out", "runs/mine"]
+           "--hyper", "distill_net_arch=[8]", "--episodes", "2", "--text-encoder", "hashing", "--out", "runs/mine"]
     assert main(day) == 0
     err = capsys.readouterr().err
     first = err.splitlines()[:2]

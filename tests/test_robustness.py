@@ -235,7 +235,7 @@ def test_robustness_sweeps_the_levels_and_resumes(tmp_path, graph_goal, capsys):
 
 @pytest.mark.parametrize("change, message", [
     (["--levels", "0,x"], "--levels"), (["--levels", "1"], "at least two"), (["--levels", "0,-1"], ">= 0"),
-    (["--levels", "1,1"], "repeated"), (["--agent", "oracle"], "uses no graph"),
+    (["--levels", "1,1"], "repeated"), (["--agent", "oracle"], "reads no scene graph"),
     (["--builder", "ground-truth"], "bad options"), (["--builder-opt", "level=1"], "--levels"),
     (["--encoder", "nope"], "nope"), (["--noise", "sometimes"], None)])
 def test_robustness_refuses_bad_input_before_writing(tmp_path, graph_goal, capsys, change, message):
@@ -334,15 +334,16 @@ def test_falls_below_none_finds_the_level_and_the_quality_of_the_crossing(monkey
     assert scene["cross_level"] == pytest.approx(1 + 0.1 / 0.3)  # 0.6 at level 1, 0.3 at level 2, none 0.5
     assert scene["cross_node_recall"] == pytest.approx(0.6 - 0.3 / 3)
     assert scene["cross_miou"] == pytest.approx(0.7 - 0.3 / 3)
-    # 400 episodes a point: the intervals are about +-0.05, so scene (0.6 at level 1) still beats none (0.5) there
-    assert scene["stops_level"] == 2.0 and scene["stops_node_recall"] == pytest.approx(0.3)
-    assert scene["verdict"] == "beats none up to level 1; falls under none between levels 1 and 2"
+    # 200 episodes a point, played by both seeds: the intervals (about +-0.07: the seeds share their episodes,
+    # so the episodes' spread does not average out over seeds) meet none's at scene's 0.6 on level 1
+    assert scene["stops_level"] == 1.0 and scene["stops_node_recall"] == pytest.approx(0.6)
+    assert scene["verdict"] == "beats none up to level 0; falls under none between levels 1 and 2"
     assert np.isnan(verdicts.loc["target", "below_level"]) and np.isnan(verdicts.loc["target", "stops_level"])
     assert verdicts.loc["target", "verdict"] == "beats none at every level (up to 2)"
     assert verdicts.loc["attention", "below_level"] == 0.0 and "from the first level" in \
         verdicts.loc["attention", "verdict"]
     assert verdicts.loc["attention", "stops_level"] == 0.0 and "never beats none" in verdicts.loc["attention", "verdict"]
-    # 400 episodes a point: the intervals (about +-0.05) are apart only at 0.2 or more below none's 0.5
+    # the intervals are apart only at 0.2 or more below none's 0.5
     assert scene["apart_level"] == 2.0 and verdicts.loc["attention", "apart_level"] == 0.0
     no_ref = falls_below_none(robustness_curves(_synthetic({"scene": [(0.0, 0.8, 1, 1), (1.0, 0.6, .6, .7)]}, None)))
     assert "no `none` records" in no_ref["verdict"].iloc[0]
@@ -403,8 +404,8 @@ def test_evaluate_plays_a_checkpoint_on_other_graphs_than_it_was_trained_on(tmp_
     from sgbench.cli import main
 
     out = tmp_path / "eval"
-    args = ["evaluate", "--task", "two-wall", "--protocol", "2", "--agent", "dagger", "--encoder", "target",
-            "--builder", "noisy", "--seeds", "1", "--episodes", "2", "--out", str(out), "--quiet"]
+    args = ["evaluate", "--task", "two-wall", "--protocol", "2", "--split", "test", "--agent", "dagger",
+            "--encoder", "target", "--builder", "noisy", "--seeds", "1", "--episodes", "2", "--out", str(out), "--quiet"]
     assert main(args + ["--train-builder-opt", "level=1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--train-builder-opt needs --train-builder" in err[0] and not out.exists()

@@ -782,7 +782,7 @@ def test_demo_evaluates_shipped_checkpoints_and_never_trains(tmp_path, monkeypat
         assert f"{agent}: no checkpoint shipped for 'pole' in baselines/checkpoints/{agent}/" in printed
         assert not (out / agent).exists()
     assert "skipped" in printed and (out / "oracle" / "records.sqlite").exists()
-    assert build_parser().parse_args(["demo"]).agents == ["oracle", "prior-goal", "dagger"]
+    assert build_parser().parse_args(["demo"]).agents == ["oracle", "prior-search", "dagger"]
 
 
 def test_leaderboard_draws_the_training_curves_of_evaluated_checkpoints(trained, tmp_path):

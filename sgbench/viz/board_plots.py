@@ -154,7 +154,7 @@ def _save(fig, path: Path, **kwargs) -> list[Path]:
     """``path`` (.png, at :data:`DPI`) and its ``.svg`` sibling, each written atomically."""
     import matplotlib
 
-    from sgbench.leaderboard import _atomic
+    from sgbench.files import write_atomic as _atomic
 
     path = Path(path)
     svg = path.with_suffix(".svg")
