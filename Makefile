@@ -12,7 +12,7 @@ demo: setup
 	$(VENV)/bin/sgbench demo --workers 2 --out out/demo
 
 test: setup
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n 2
 
 # optional: the clip encoder against the real open_clip, in its own 5.6 GB environment
 test-clip:

@@ -3,7 +3,7 @@
 #
 #   bash scripts/fresh-layouts.sh      # resumable; K=20 fresh layouts (120 episodes, 100 scored) per task
 #
-# Plays the shipped checkpoints of dagger's ground-truth target, scene and none rows (seeds 1 and 2,
+# Plays the shipped checkpoints of dagger's ground-truth attention, target, scene and none rows (seeds 1 and 2,
 # the shipped ones) and the reference agents on K layouts of the test id range outside the frozen
 # set (`sgbench evaluate --fresh-layouts K --fresh-seed 0`), into runs/fresh/<task>/<row>/, then
 # writes leaderboard/v2/fresh-layouts.md (frozen vs fresh, scored episodes, seed- and layout-aware
@@ -17,7 +17,7 @@ OUT=${OUT:-runs/fresh}
 TASKS=${TASKS:-"pole two-wall random-chairs"}
 common=(--protocol 2 --split test --fresh-layouts "$K" --fresh-seed 0 --quiet)
 for task in $TASKS; do
-  for encoder in target scene none; do
+  for encoder in ${ENCODERS:-attention target scene none}; do
     echo "[fresh-layouts] $task dagger $encoder"
     "$SGBENCH" evaluate --task "$task" --agent dagger --encoder "$encoder" --seeds 1,2 "${common[@]}" \
       --out "$OUT/$task/dagger-ground-truth-$encoder" > /dev/null
