@@ -228,11 +228,13 @@ def _cmd_bench(args) -> int:
         agent = args.agent or "sac-cirl"  # as sgbench train
         r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
                         text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say, agent=agent,
-                        protocol=args.protocol)
+                        protocol=args.protocol, device=args.device, cold_store=args.cold_store)
         print(f"sgbench bench train: {agent} on {r['task']} (protocol v{args.protocol}, {r['encoder']} encoder, "
-              f"{r['features']} features), {r['steps']} steps, one process")
+              f"{r['features']} features, {r['device']}{', cold layout store' if r['cold_store'] else ''}), "
+              f"{r['steps']} steps, one process, a bare SB3 SAC alternating every {r['chunk']} steps; "
+              f"load average {r['load'][0]:.1f} -> {r['load'][1]:.1f}")
         print(f"  {agent} {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
-              f"ratio {r['ratio']:.2f}")
+              f"ratio {r['ratio']:.2f}   ({r['command']})")
         if r["distill"]:
             d = r["distill"]
             print(f"  distillation {d['steps']} steps in {d['seconds']:.0f} s: {d['steps_per_s']:6.1f} steps/s   "
@@ -647,7 +649,7 @@ def _cmd_train(args) -> int:
         encoder=args.encoder or "scene", encoder_options=parse_options(args.encoder_opt),
         text_encoder=args.text_encoder, track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=args.curriculum,
         imitation=args.imitation, imitation_share=args.imitation_share, shaping=args.shaping,
-        hyper=parse_options(args.hyper), protocol=args.protocol, agent=args.agent)
+        hyper=parse_options(args.hyper), protocol=args.protocol, agent=args.agent, device=args.device)
     path = run_training(settings, progress=not args.quiet)
     print(f"checkpoint: {path}")
     return 0
@@ -863,6 +865,8 @@ def build_parser() -> argparse.ArgumentParser:
     sha.add_argument("--no-shaping", dest="shaping", action="store_false",
                      help="train on the paper's reward alone (sac-cirl's standard)")
     opts(p, "--hyper", "the training: a [hyper] value of baselines/<agent>.toml, e.g. bc_weight=0")
+    p.add_argument("--device", default="cpu", help="where the networks train: cpu, or cuda / cuda:N where torch "
+                                                   "sees a CUDA device (scripts/setup.sh installs the matching torch)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_train)
 
@@ -946,6 +950,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--track", default="state", choices=["state", "rgb"], help="(eval) what the agent observes")
     p.add_argument("--checkpoint", default=None, help="(eval) trained agent")
     p.add_argument("--episodes", type=int, default=None, metavar="K", help="(eval) episodes to play (None: 20)")
+    p.add_argument("--device", default="cpu", help="(train) where the networks train: cpu, or cuda / cuda:N")
+    p.add_argument("--cold-store", action="store_true",
+                   help="(train, protocol 2) start from an empty layout store, as a machine that never generated them")
     opts(p, "--hyper", "the training (train): a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_bench)

@@ -120,7 +120,12 @@ def test_imitation_transitions_store_the_executed_action_and_the_demo_flag():
     np.testing.assert_allclose(buf.actions[:n, 0], np.stack(executed), atol=1e-6)
     # the policy (random before learning_starts) did not drive: the expert's actions are not uniform noise
     assert np.abs(buf.actions[:n, 0]).max() <= 1.0
-    # pooled graphs come back in samples with the right keys
+    # the scene encoder pools each graph once: samples carry its pooled rows, without a graph mask
+    sample = buf.sample(8)
+    assert {"graph", "command", "pose", "velocity"} <= set(sample.observations)
+    assert "graph_mask" not in sample.observations and sample.observations["graph"].shape == (8, 6 + 128 + 1)
+    # and serve the padded graphs when told to
+    buf.serve_pooled = False
     sample = buf.sample(8)
     assert {"graph", "graph_mask", "command", "pose", "velocity"} <= set(sample.observations)
     assert sample.observations["graph"].shape[1] <= 32

@@ -10,11 +10,18 @@ taken out of the environment's share), and the rest of SB3's loop (acting, stori
 transitions, callbacks). With ``distill_steps`` > 0 the distillation after the budget is
 timed too, against a plain torch MLP of the actor's head (the distilled widths, on as many
 inputs as the distillation fits) fitted on random features with the same steps and batch.
-``hyper`` overrides ``[hyper]`` values as ``sgbench train --hyper`` does. Steps/s counts the
-time inside SB3's ``learn`` (not the start-up). In the same run, the bare baseline is stable-baselines3's own SAC with the same
-network, batch, update ratio and feature size on an environment that costs nothing
-(a flat ``Box`` observation): the ratio says what the scene-graph observation, the pooled
-replay buffer, the encoder and the demonstrations cost on top of SB3 itself.
+``hyper`` overrides ``[hyper]`` values as ``sgbench train --hyper`` does.
+
+The bare baseline is stable-baselines3's own SAC with the same network, batch, update ratio,
+learning rate, ``learning_starts`` and feature size, on an environment that costs nothing (a
+flat ``Box`` observation), on the same device: the ratio says what the scene-graph
+observation, the simulator, the pooled replay buffer, the encoder and the demonstrations
+cost on top of SB3 itself. The two alternate in the same process, ``chunk`` steps each
+(the bare SAC runs inside the agent's ``learn``, its random streams kept apart from the
+agent's, so the agent trains as it would alone), so a machine whose load changes during
+the run slows both alike. Steps/s counts the time inside SB3's ``learn`` (not the
+start-up). ``cold_store``: the agent's v2 layouts start from an empty layout store (in
+memory and on disk), as on a machine that never generated them.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from collections import defaultdict
 
 import gymnasium as gym
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 from sgbench.bench import timed
 
@@ -49,30 +57,119 @@ class _FreeEnv(gym.Env):
         return self._obs, -0.2, self._t >= self._length, False, {}
 
 
+class _BareBeside(BaseCallback):
+    """An SB3 callback that runs a bare SB3 SAC for ``chunk`` steps after every ``chunk`` steps of the
+    agent's training, and times both (``agent_s``, ``bare_s``: seconds inside their ``learn``).
+
+    The bare SAC draws from its own copies of the global random streams (numpy's, torch's,
+    Python's), so the agent's training is the one it would be alone."""
+
+    def __init__(self, hyper: dict, learning_starts: int, chunk: int, device: str):
+        super().__init__()
+        self.hyper, self.learning_starts, self.chunk, self.device = hyper, learning_starts, chunk, device
+        self.agent_s = self.bare_s = 0.0
+        self.bare_steps = 0
+        self.bare = None
+        self.features = 0
+        self._streams = None  # the bare SAC's random streams between its chunks
+
+    def _on_training_start(self) -> None:
+        from stable_baselines3 import SAC
+
+        hyper = self.hyper
+        self.features = int(self.model.policy.actor.features_extractor.features_dim)
+        agent_streams = _streams()  # SAC(seed=0) seeds the global streams: the bare SAC's own from here
+        self.bare = SAC("MlpPolicy", _FreeEnv(self.features), learning_rate=float(hyper["learning_rate"]),
+                        batch_size=int(hyper["batch_size"]), learning_starts=self.learning_starts,
+                        train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
+                        policy_kwargs=dict(net_arch=list(hyper["net_arch"])), seed=0, device=self.device,
+                        verbose=0)
+        self._streams = _streams()
+        _set_streams(agent_streams)
+        self._t0 = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.chunk == 0:
+            self._bare_chunk(self.chunk)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.agent_s += time.perf_counter() - self._t0
+        left = self.num_timesteps - self.model._num_timesteps_at_start - self.bare_steps
+        if left > 0:
+            self._bare_chunk(left, last=True)
+
+    def _bare_chunk(self, steps: int, last: bool = False) -> None:
+        if not last:
+            self.agent_s += time.perf_counter() - self._t0
+        agent_streams = _streams()
+        _set_streams(self._streams)
+        t0 = time.perf_counter()
+        self.bare.learn(steps, reset_num_timesteps=self.bare_steps == 0)
+        self.bare_s += time.perf_counter() - t0
+        self.bare_steps += steps
+        self._streams = _streams()
+        _set_streams(agent_streams)
+        self._t0 = time.perf_counter()
+
+
+def _streams() -> tuple:
+    """The global random streams SB3 draws from: numpy's, torch's (CPU and CUDA) and Python's."""
+    import random
+
+    import torch
+
+    cuda = torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None
+    return np.random.get_state(), torch.get_rng_state(), cuda, random.getstate()
+
+
+def _set_streams(streams: tuple) -> None:
+    import random
+
+    import torch
+
+    np.random.set_state(streams[0])
+    torch.set_rng_state(streams[1])
+    if streams[2] is not None:
+        torch.cuda.set_rng_state_all(streams[2])
+    random.setstate(streams[3])
+
+
 def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, text_encoder: str | None = None,
                 learning_starts: int = 200, hyper: dict | None = None, progress=print, agent: str = "dagger",
-                protocol: int = 1) -> dict:
-    """Steps/s of the agent's training and of the bare SB3 SAC, and the agent's time split (shares of wall time)."""
+                protocol: int = 1, device: str = "cpu", cold_store: bool = False, chunk: int = 100) -> dict:
+    """Steps/s of the agent's training and of the bare SB3 SAC beside it, and the agent's time split (shares of wall time)."""
+    import os
+
     import torch
     from stable_baselines3 import SAC
 
     from sgbench.agents.oracle import OracleAgent
+    from sgbench.sim import layouts
     from sgbench.training import run as training_run
     from sgbench.training.checkpoints import read_sidecar
     from sgbench.training.cirl_sac import CirlSAC
     from sgbench.training.config import TrainSettings, resolve_hyper
     from sgbench.text import DEFAULT_TEXT_ENCODER
 
+    if steps <= 0 or chunk <= 0:
+        raise ValueError(f"need steps and chunk > 0, got {steps}, {chunk}")
     torch.set_num_threads(1)
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
     settings = TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
                              budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
                                                                checkpoint_every=10 * steps), agent=agent,
-                             protocol=protocol)
+                             protocol=protocol, device=device)
     hyper, _ = resolve_hyper(settings)
     totals: dict[str, float] = defaultdict(float)
-    real = (CirlSAC.train, CirlSAC._behaviour_cloning_step, training_run.make_env, OracleAgent.label)
-    sac_train = SAC.train
+    real = (SAC.train, CirlSAC._behaviour_cloning_step, training_run.make_env, OracleAgent.label)
+
+    def agent_only(fn, bucket):  # the bare SAC's own updates are not the agent's
+        def wrapper(self, *args, **kwargs):
+            if not isinstance(self, CirlSAC):
+                return fn(self, *args, **kwargs)
+            return timed(fn, bucket, totals)(self, *args, **kwargs)
+        return wrapper
 
     def timed_make_env(*args, **kwargs):
         env = real[2](*args, **kwargs)
@@ -80,37 +177,42 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         env.reset = timed(env.reset, "environment", totals)
         return env
 
+    beside = _BareBeside(hyper, learning_starts, chunk, device)
     features = {}
+    store = os.environ.get("SGBENCH_LAYOUT_STORE")
+    load = [os.getloadavg()[0]]
     try:
-        SAC.train = timed(sac_train, "sac_update", totals)
+        if cold_store:
+            os.environ["SGBENCH_LAYOUT_STORE"] = os.path.join(out, "layouts")
+            layouts.clear_memory_cache()
+        SAC.train = agent_only(real[0], "sac_update")
         CirlSAC._behaviour_cloning_step = timed(real[1], "bc_update", totals)
         training_run.make_env = timed_make_env
         OracleAgent.label = timed(real[3], "expert_labels", totals)
-        progress(f"{agent}: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text)")
+        progress(f"{agent}: {steps} steps on {task} ({encoder} encoder, {settings.text_encoder} text, {device}), "
+                 f"a bare SB3 SAC beside it every {chunk} steps")
         t0 = time.perf_counter()
-        path = training_run.run_training(settings, progress=False, log=lambda m: None)
+        path = training_run.run_training(settings, progress=False, log=lambda m: None, callback=beside)
         wall = time.perf_counter() - t0
         model = CirlSAC.load(path, device="cpu")
         features["dim"] = int(model.policy.actor.features_extractor.features_dim)
         features["widths"] = list(model.actor.net_arch)  # the final actor's: the distilled head where there is one
         meta = read_sidecar(path)
-        learn_s = steps / float(meta["steps_per_s"])  # the time inside SB3's learn()
         distill_s, distill_inputs = meta.get("distill_s"), meta.get("distill_inputs")
     finally:
-        SAC.train = sac_train
+        SAC.train = real[0]
         CirlSAC._behaviour_cloning_step = real[1]
         training_run.make_env = real[2]
         OracleAgent.label = real[3]
+        if cold_store:
+            if store is None:
+                os.environ.pop("SGBENCH_LAYOUT_STORE", None)
+            else:
+                os.environ["SGBENCH_LAYOUT_STORE"] = store
+            layouts.clear_memory_cache()
         shutil.rmtree(out, ignore_errors=True)
-
-    progress(f"bare SB3 SAC: {steps} steps, {features['dim']} flat features, free environment")
-    bare = SAC("MlpPolicy", _FreeEnv(features["dim"]), learning_rate=float(hyper["learning_rate"]),
-               batch_size=int(hyper["batch_size"]), learning_starts=learning_starts,
-               train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
-               policy_kwargs=dict(net_arch=list(hyper["net_arch"])), seed=0, device="cpu", verbose=0)
-    t0 = time.perf_counter()
-    bare.learn(steps)
-    bare_s = time.perf_counter() - t0
+    load.append(os.getloadavg()[0])
+    learn_s, bare_s = beside.agent_s, beside.bare_s
 
     distill = None
     if distill_s is not None:  # the distillation after the budget, against a bare torch MLP fit of the same shape
@@ -136,8 +238,11 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         distill = dict(steps=n, seconds=float(distill_s), steps_per_s=n / float(distill_s),
                        bare_steps_per_s=n / bare_fit_s, ratio=bare_fit_s / float(distill_s))
     ours_steps_per_s = steps / learn_s
-    bare_steps_per_s = steps / bare_s
+    bare_steps_per_s = beside.bare_steps / bare_s
+    command = (f"sgbench bench train --agent {agent} --task {task} --protocol {protocol} --encoder {encoder} "
+               f"--steps {steps}{' --device ' + device if device != 'cpu' else ''}{' --cold-store' if cold_store else ''}")
     return dict(task=task, protocol=protocol, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
+                device=device, cold_store=cold_store, chunk=chunk, command=command, load=load,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
                 ratio=ours_steps_per_s / bare_steps_per_s, distill=distill,
                 share={"environment": (totals["environment"] - totals["expert_labels"]) / learn_s,

@@ -9,6 +9,12 @@ a ``torch.nn.Module`` built as ``Encoder(text_dim=D, **options)`` with
   frame, metres), ``mask`` (B, N) is 1 for real nodes and 0 for padding, ``goal`` (B, D)
   is the command's text embedding and ``pose`` (B, 3) the robot's (x, y, yaw).
 
+A parameter-free encoder may also be *poolable*: ``pool(nodes, mask, goal) -> (B, P)``, rows
+that do not depend on the pose, and ``from_pooled(pooled, pose) -> (B, output_dim)``, with
+``forward`` = ``from_pooled(pool(nodes, mask, goal), pose)``. Training then pools each distinct
+graph once, where the replay buffer stores it, instead of every graph of every update batch
+(:func:`poolable`).
+
 Encoders see the graph, the pose and the goal text, never the simulator's state. The
 fixed ones (``target``, ``scene``) have no parameters; learnable ones train end-to-end
 inside the policy through :class:`sgbench.encoders.extractor.SceneGraphExtractor`, a
@@ -40,6 +46,12 @@ def make_encoder(name: str, text_dim: int, **options) -> torch.nn.Module:
     except TypeError as exc:
         raise ValueError(f"graph encoder {name!r}: bad options {options}: {exc}") from None
     return validate_encoder(encoder, name, text_dim)
+
+
+def poolable(encoder) -> bool:
+    """Whether ``encoder`` has no parameters and both ``pool`` and ``from_pooled`` (see above)."""
+    return (not any(True for _ in encoder.parameters()) and callable(getattr(encoder, "pool", None))
+            and callable(getattr(encoder, "from_pooled", None)))
 
 
 def validate_encoder(encoder, name: str, text_dim: int, batch: int = 3, num_nodes: int = 5) -> torch.nn.Module:

@@ -6,13 +6,13 @@ import gymnasium as gym
 import torch
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
-from sgbench.encoders import make_encoder
+from sgbench.encoders import make_encoder, poolable
 
 STATE_KEYS = ("velocity", "pose", "command")
 
 
 _SHARED_MEMO: dict[tuple, list] = {}
-"""The recent outputs of each parameter-free encoder, shared by its extractors (see ``__init__``)."""
+"""The recent features of each parameter-free encoder's extractors, shared by them (see ``__init__``)."""
 
 
 def _encoder_identity(graph_encoder: torch.nn.Module, name: str, options: dict | None) -> tuple:
@@ -38,6 +38,12 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
     policy, so a learnable one trains end-to-end with the actor and critic losses.
     Observations come from :class:`sgbench.wrappers.SceneGraphObservation`.
 
+    A parameter-free encoder with ``pool`` and ``from_pooled`` (:func:`sgbench.encoders.poolable`:
+    ``none``, ``target``, ``scene``) pools each graph once, where the replay buffer stores it
+    (:meth:`pool_rows`), and a batch may then carry those rows instead of the padded graphs:
+    ``graph`` (B, P) pooled rows and no ``graph_mask`` key; :meth:`forward` finishes them with the
+    batch's pose (:class:`sgbench.training.replay.SceneGraphReplayBuffer` serves its samples so).
+
     :param observation_space: a Dict space with ``velocity``, ``pose``, ``command``,
         ``graph`` and ``graph_mask``.
     :param encoder: graph encoder name.
@@ -59,8 +65,8 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
         super().__init__(observation_space, features_dim=state_dim + graph_encoder.output_dim)
         self.encoder_name = encoder
         self.graph_encoder = graph_encoder
-        # A parameter-free encoder (none, target, scene) gives the same output for the same input
-        # tensors; SB3's SAC update feeds one batch to the actor's, the critic's and the target
+        # With a parameter-free encoder (none, target, scene) the features are the same for the same
+        # input tensors; SB3's SAC update feeds one batch to the actor's, the critic's and the target
         # critic's extractors (obs three times, next obs twice, the Q-filter once more), so the
         # last two results are kept, keyed by the identity of the input tensors (held, so their
         # memory cannot be reused) and shared by every extractor of the same encoder: the same
@@ -69,19 +75,30 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
         self._memo: list[tuple[tuple, tuple, torch.Tensor]] = (
             _SHARED_MEMO.setdefault(_encoder_identity(graph_encoder, encoder, encoder_options), [])
             if self._static else [])
+        self.poolable = poolable(graph_encoder)
 
-    def _encode(self, observations: dict[str, torch.Tensor]) -> tuple[torch.Tensor, bool]:
-        """The graph encoder's output, and whether it was computed now (not recalled)."""
-        inputs = (observations["graph"], observations["graph_mask"], observations["command"], observations["pose"])
-        if not self._static or torch.is_grad_enabled() and any(t.requires_grad for t in inputs):
-            return self.graph_encoder(*inputs), True
-        versions = tuple(t._version for t in inputs)  # in-place changes bump a tensor's version
+    @torch.no_grad()
+    def pool_rows(self, graph, mask, command):
+        """The encoder's pose-free rows (G, P) of graphs ``graph`` (G, N, 6 + D), ``mask`` (G, N) and
+        ``command`` (G, D) (numpy arrays or CPU tensors; computed on the CPU), as float32 numpy: what :meth:`forward` finishes
+        when a batch carries them. Checked finite (a :class:`PluginError` otherwise)."""
+        import numpy as np
+
+        from sgbench.registry import PluginError
+
+        rows = self.graph_encoder.pool(*(torch.as_tensor(np.asarray(x), dtype=torch.float32)
+                                         for x in (graph, mask, command)))
+        if not bool(torch.isfinite(rows).all()):
+            raise PluginError(f"graph encoder {self.encoder_name!r}: pool() gave NaN/inf values on a real graph "
+                              f"({int(np.asarray(mask).sum())} nodes): fix its pool()")
+        return rows.cpu().numpy().astype(np.float32, copy=False)
+
+    def _recalled(self, inputs: tuple) -> torch.Tensor | None:
         for key, seen, value in self._memo:
-            if seen == versions and all(a is b for a, b in zip(key, inputs)):
-                return value, False
-        value = self.graph_encoder(*inputs)
-        self._memo[:] = [(inputs, versions, value)] + self._memo[:1]  # in place: the list is shared
-        return value, True
+            if len(key) == len(inputs) and all(a is b for a, b in zip(key, inputs)) \
+                    and seen == tuple(t._version for t in inputs):  # in-place changes bump a tensor's version
+                return value
+        return None
 
     def _checked(self, value: torch.Tensor, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         """The encoder's output on real graphs, checked as on the dummy batch (cheaply: one
@@ -102,9 +119,22 @@ class SceneGraphExtractor(BaseFeaturesExtractor):
         return value
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        graph, fresh = self._encode(observations)
-        if fresh:  # a recalled output was checked when it was computed
-            graph = self._checked(graph, observations)
+        keys = ("velocity", "pose", "command", "graph") + (("graph_mask",) if "graph_mask" in observations else ())
+        inputs = tuple(observations[k] for k in keys)
+        memo = self._static and not (torch.is_grad_enabled() and any(t.requires_grad for t in inputs))
+        if memo and (features := self._recalled(inputs)) is not None:
+            return features
         pose = observations["pose"]
+        if "graph_mask" not in observations:  # pooled rows (checked when they were pooled)
+            if not self.poolable:
+                raise ValueError(f"graph encoder {self.encoder_name!r} cannot take pooled rows: it needs the "
+                                 f"padded graph and its graph_mask")
+            graph = self.graph_encoder.from_pooled(observations["graph"], pose)
+        else:
+            graph = self._checked(self.graph_encoder(observations["graph"], observations["graph_mask"],
+                                                     observations["command"], pose), observations)
         pose = torch.cat([pose[:, :2], torch.cos(pose[:, 2:3]), torch.sin(pose[:, 2:3])], dim=1)
-        return torch.cat([observations["velocity"], pose, observations["command"], graph], dim=1)
+        features = torch.cat([observations["velocity"], pose, observations["command"], graph], dim=1)
+        if memo:
+            self._memo[:] = [(inputs, tuple(t._version for t in inputs), features)] + self._memo[:1]  # shared list
+        return features

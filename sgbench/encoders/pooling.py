@@ -1,4 +1,10 @@
-"""The paper's fixed encoders: ``none``, ``target`` and ``scene`` (no parameters)."""
+"""The paper's fixed encoders: ``none``, ``target`` and ``scene`` (no parameters).
+
+Each is poolable (see :mod:`sgbench.encoders`): ``pool(nodes, mask, goal)`` gives one row per
+graph that does not depend on the pose (the pooled node in the map frame, then a 1/0 column:
+whether the graph has a node; ``none``: no column at all), and ``from_pooled(pooled, pose)``
+finishes it (the centre into the encoder's frame); ``forward`` is the two in turn.
+"""
 
 from __future__ import annotations
 
@@ -49,6 +55,12 @@ class NoGraph(nn.Module):
     def forward(self, nodes, mask, goal, pose):
         return nodes.new_zeros((nodes.shape[0], 0))
 
+    def pool(self, nodes, mask, goal):
+        return nodes.new_zeros((nodes.shape[0], 0))
+
+    def from_pooled(self, pooled, pose):
+        return pooled
+
 
 @register_encoder("target")
 class TargetNode(nn.Module):
@@ -67,11 +79,16 @@ class TargetNode(nn.Module):
         self.frame = _check_frame(frame)
 
     def forward(self, nodes, mask, goal, pose):
+        return self.from_pooled(self.pool(nodes, mask, goal), pose)
+
+    def pool(self, nodes, mask, goal):
         sim = goal_similarity(nodes, mask, goal).masked_fill(mask <= 0, float("-inf"))
         best = sim.argmax(dim=1)
         has_nodes = (mask.sum(dim=1, keepdim=True) > 0).to(nodes.dtype)
-        row = nodes[torch.arange(nodes.shape[0]), best] * has_nodes
-        return row_in_frame(row, pose, self.frame, has_nodes)
+        return torch.cat([nodes[torch.arange(nodes.shape[0]), best] * has_nodes, has_nodes], dim=1)
+
+    def from_pooled(self, pooled, pose):
+        return row_in_frame(pooled[:, :-1], pose, self.frame, pooled[:, -1:])
 
 
 @register_encoder("scene")
@@ -91,9 +108,15 @@ class ScenePooling(nn.Module):
         self.frame = _check_frame(frame)
 
     def forward(self, nodes, mask, goal, pose):
+        return self.from_pooled(self.pool(nodes, mask, goal), pose)
+
+    def pool(self, nodes, mask, goal):
         w = goal_similarity(nodes, mask, goal).clamp(min=0.0) * mask
         total = w.sum(dim=1, keepdim=True)
         uniform = mask / mask.sum(dim=1, keepdim=True).clamp(min=1.0)
         w = torch.where(total > 1e-8, w / total.clamp(min=1e-8), uniform)
         has_nodes = (mask.sum(dim=1, keepdim=True) > 0).to(nodes.dtype)
-        return row_in_frame(torch.einsum("bn,bnf->bf", w, nodes), pose, self.frame, has_nodes)
+        return torch.cat([torch.einsum("bn,bnf->bf", w, nodes), has_nodes], dim=1)
+
+    def from_pooled(self, pooled, pose):
+        return row_in_frame(pooled[:, :-1], pose, self.frame, pooled[:, -1:])

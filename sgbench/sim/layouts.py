@@ -108,6 +108,12 @@ _CACHE_LOCK = threading.Lock()
 _CACHE_SIZE = 2048
 
 
+def clear_memory_cache() -> None:
+    """Forget the layouts this process holds in memory (the disk store keeps its own)."""
+    with _CACHE_LOCK:
+        _CACHE.clear()
+
+
 def _make_layout(spec: TaskSpec, layout: int) -> TaskSpec:
     rng = np.random.default_rng(layout_seed(spec, layout))
     last = "no draw"

@@ -47,6 +47,21 @@ class CirlSAC(SAC):
     """Which transitions the cloning step reads: ``"demos"`` (demonstrations) or ``"all"``
     (every transition with an expert label: demonstrations and the policy's own labelled steps)."""
 
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self._attach_pooling()
+
+    def load_replay_buffer(self, path, truncate_last_traj: bool = True) -> None:
+        super().load_replay_buffer(path, truncate_last_traj)
+        self._attach_pooling()
+
+    def _attach_pooling(self) -> None:
+        """With a poolable graph encoder, the replay buffer pools each graph once and its samples
+        carry the pooled rows (:meth:`SceneGraphReplayBuffer.set_pooling`)."""
+        buffer, extractor = getattr(self, "replay_buffer", None), getattr(self.actor, "features_extractor", None)
+        if callable(getattr(buffer, "set_pooling", None)) and getattr(extractor, "poolable", False):
+            buffer.set_pooling(extractor.pool_rows)
+
     def set_parameters(self, load_path_or_dict, exact_match: bool = True, device="auto") -> None:
         # an exported checkpoint (export_checkpoint) holds the actor's weights only: the rest starts new
         if isinstance(load_path_or_dict, dict) and "actor.optimizer" not in load_path_or_dict:
@@ -148,7 +163,7 @@ class CirlSAC(SAC):
                 for module in part.modules():
                     if hasattr(module, "reset_parameters"):
                         module.reset_parameters()
-        targets = th.as_tensor(buffer.expert_actions[rows, envs])
+        targets = th.as_tensor(buffer.expert_actions[rows, envs], device=self.device)
         actor.set_training_mode(False)
         with th.no_grad():  # the extractor is not fitted: each transition's features once
             features = th.cat([actor.extract_features(buffer._get_samples(rows[i:i + 1024], env_indices=envs[i:i + 1024],
@@ -162,7 +177,7 @@ class CirlSAC(SAC):
             varies = std > 1e-5 * (1.0 + mean.abs())
             scale = std[varies]
             features = (features[:, varies] - mean[varies]) / scale
-            project = unproject = th.eye(features.shape[1])  # the standardized features -> the fitted inputs, and back
+            project = unproject = th.eye(features.shape[1], device=features.device)  # the standardized features -> the fitted inputs, and back
             if whiten:
                 gram = features.double().T @ features.double()
                 power, axes = th.linalg.eigh(gram)  # ascending; power = squared singular values of `features`
@@ -171,7 +186,7 @@ class CirlSAC(SAC):
                 spread = (singular[keep] / max(features.shape[0] - 1, 1) ** 0.5).float()  # each direction's std
                 project, unproject = axes[:, keep].float() / spread, axes[:, keep].float() * spread
                 features = features @ project
-            inner = th.nn.Linear(int(features.shape[1]), first.out_features)  # fresh: its own initialization
+            inner = th.nn.Linear(int(features.shape[1]), first.out_features).to(features.device)  # fresh: its own init
             if not fresh:
                 with th.no_grad():  # on this data set the same function of the features as `first`
                     inner.weight.copy_((first.weight[:, varies] * scale) @ unproject)
@@ -181,7 +196,7 @@ class CirlSAC(SAC):
         optimizer = th.optim.Adam(params, lr=learning_rate)
         tail = []
         for k in tqdm(range(steps), desc="distilling the actor", unit="step", disable=not progress, mininterval=0.5):
-            pick = np.random.randint(0, rows.size, size=batch_size)
+            pick = th.as_tensor(np.random.randint(0, rows.size, size=batch_size), device=features.device)
             latent = hidden(features[pick])
             action = actor.action_dist.actions_from_params(actor.mu(latent), actor.log_std(latent), deterministic=True)
             loss = ((action - targets[pick]) ** 2).sum(dim=1).mean()

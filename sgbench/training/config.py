@@ -37,6 +37,27 @@ def check_agent(agent: str) -> str:
     return agent
 
 
+def check_device(device: str) -> str:
+    """``device`` if training can run there: ``cpu``, or ``cuda`` / ``cuda:N`` where torch sees that
+    CUDA device; else a ValueError that says what to do."""
+    device = str(device).strip().lower()
+    if device == "cpu":
+        return device
+    kind, _, index = device.partition(":")
+    if kind != "cuda" or (index and not index.isdigit()):
+        raise ValueError(f"unknown device {device!r}: use cpu, cuda or cuda:N")
+    import torch
+
+    if not torch.cuda.is_available():
+        raise ValueError(f"device {device!r}: torch {torch.__version__} sees no CUDA device on this machine "
+                         f"(no NVIDIA driver, or a CPU-only torch build: scripts/setup.sh step 3 installs the CUDA "
+                         f"build where a driver exists); train with --device cpu")
+    if index and int(index) >= torch.cuda.device_count():
+        raise ValueError(f"device {device!r}: this machine has {torch.cuda.device_count()} CUDA device(s) "
+                         f"(cuda:0 to cuda:{torch.cuda.device_count() - 1})")
+    return device
+
+
 def baseline_file(agent: str = DEFAULT_AGENT) -> Path:
     return BASELINE_FILES[check_agent(agent)]
 
@@ -136,9 +157,13 @@ class TrainSettings:
     """``2``: train on the task's v2 layouts (``train`` split only; ``tasks/v2/``)."""
     agent: str = DEFAULT_AGENT
     """``sac-cirl`` (the paper's method, ``baselines/sac-cirl.toml``) or ``dagger`` (``baselines/dagger.toml``)."""
+    device: str = "cpu"
+    """Where the networks train: ``cpu`` or ``cuda`` (``cuda:N``), where torch sees a CUDA device
+    (:func:`check_device`). Not part of the run's identity: a run resumes on either."""
 
     def __post_init__(self):
         check_agent(self.agent)
+        self.device = check_device(self.device)
         switches = standard_switches(self.agent)
         for key in TRAIN_DEFAULTS:
             if getattr(self, key) is None:

@@ -19,6 +19,13 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
     ``expert_actions``/``has_label``: the expert's action at each transition's observation,
     in the buffer's (scaled) action terms: a demonstration's own action, or a policy step's
     ``info["expert_action"]`` (:class:`ImitationWrapper` with ``labels="all"``).
+
+    With a poolable graph encoder (:meth:`set_pooling`, which :class:`CirlSAC` calls), each
+    distinct graph is also pooled once, as it is stored (a batch of one at its full padding,
+    as the policy pools it when it acts), and samples carry those rows under ``graph``, without
+    ``graph_mask`` (:class:`sgbench.encoders.extractor.SceneGraphExtractor` finishes them with
+    the batch's pose): an update then reads a few hundred floats a transition instead of the
+    padded graph, and never runs the encoder. ``serve_pooled = False`` serves the padded graphs.
     """
 
     def __init__(self, buffer_size, observation_space, action_space, device="auto", n_envs=1,
@@ -38,14 +45,42 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
         self._pool_index: dict[bytes, int] = {}
         self._last_id = -1
         self.trim_padding = True
+        self._rows: np.ndarray | None = None  # the pooled row of each pool entry (set_pooling)
+        self._pool_fn = None
+        self.serve_pooled = True
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_pool_fn"] = None  # the encoder's method: set again by set_pooling after a load
+        return state
 
     def __setstate__(self, state):
+        state = dict({"_rows": None, "_pool_fn": None, "serve_pooled": True}, **state)  # older pickles
         self.__dict__.update(state)
         if "has_label" not in state:  # pickled before expert labels: each demonstration is its own label
             self.has_label = self.is_demo.copy()
             self.expert_actions = np.where(self.is_demo[..., None], self.actions, 0.0).astype(np.float32)
 
     # the pool ---------------------------------------------------------
+    def set_pooling(self, pool_fn) -> None:
+        """Pool every stored graph with ``pool_fn(graph (G, N, F), graph_mask (G, N), command (G, D))
+        -> rows (G, P)`` (float32 numpy; :meth:`SceneGraphExtractor.pool_rows`), from now on as
+        each new graph is stored, and serve the rows in samples. Rows already held (a loaded
+        buffer of the same run) are kept; entries without one are pooled now, one at a time."""
+        if self.pooled != POOLED_KEYS:
+            raise ValueError(f"pooled rows need the observation keys {POOLED_KEYS}, this buffer pools {self.pooled}")
+        self._pool_fn = pool_fn
+        capacity = len(self._pool[self.pooled[0]])
+        if self._rows is not None and len(self._rows) == capacity:
+            return
+        width = self._pool_row({k: np.zeros(self._pool[k].shape[1:], np.float32) for k in self.pooled}).shape[0]
+        self._rows = np.zeros((capacity, width), dtype=np.float32)
+        for gid in range(self._pool_size):
+            self._rows[gid] = self._pool_row({k: self._pool[k][gid] for k in self.pooled})
+
+    def _pool_row(self, values: dict[str, np.ndarray]) -> np.ndarray:
+        return self._pool_fn(*(values[k][None] for k in POOLED_KEYS))[0]
+
     def _pool_id(self, values: dict[str, np.ndarray]) -> int:
         if not self.pooled:
             return 0
@@ -60,6 +95,8 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
             gid = self._pool_size
             for k in self.pooled:
                 self._pool[k][gid] = values[k]
+            if self._pool_fn is not None:
+                self._rows[gid] = self._pool_row(values)
             self._pool_index[digest] = gid
             self._pool_size += 1
         self._last_id = gid
@@ -75,6 +112,8 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
             remap[used] = np.arange(len(used))
             for k in self.pooled:
                 self._pool[k][: len(used)] = self._pool[k][used]
+            if self._rows is not None:
+                self._rows[: len(used)] = self._rows[used]
             self.graph_ids[:n] = remap[self.graph_ids[:n]]
             self.next_graph_ids[:n] = remap[self.next_graph_ids[:n]]
             self._pool_index = {d: int(remap[g]) for d, g in self._pool_index.items() if remap[g] >= 0}
@@ -86,6 +125,10 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
             grown = np.zeros((capacity, *self._pool[k].shape[1:]), dtype=np.float32)
             grown[:live] = self._pool[k][:live]
             self._pool[k] = grown
+        if self._rows is not None:
+            grown = np.zeros((capacity, self._rows.shape[1]), dtype=np.float32)
+            grown[:live] = self._rows[:live]
+            self._rows = grown
 
     # SB3 hooks --------------------------------------------------------
     def add(self, obs, next_obs, action, reward, done, infos) -> None:
@@ -150,11 +193,18 @@ class SceneGraphReplayBuffer(DictReplayBuffer):
         obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.observations.items()}
         next_obs_ = {key: obs[batch_inds, env_indices, :] for key, obs in self.next_observations.items()}
         ids, next_ids = self.graph_ids[batch_inds, env_indices], self.next_graph_ids[batch_inds, env_indices]
+        if self._pool_fn is not None and self.serve_pooled:  # the pooled rows: see the class docstring
+            obs_.update(graph=self._rows[ids], command=self._pool["command"][ids])
+            next_obs_.update(graph=self._rows[next_ids], command=self._pool["command"][next_ids])
+            return self._samples(batch_inds, env_indices, obs_, next_obs_, env)
         # Padding rows carry nothing (the encoder contract masks them out): a batch keeps only the
         # leading rows up to the last real node of its graphs, which saves most of the update time.
         n_nodes = self._batch_nodes(ids, next_ids) if self.trim_padding else None
         obs_.update(self.pooled_observation(ids, n_nodes))
         next_obs_.update(self.pooled_observation(next_ids, n_nodes))
+        return self._samples(batch_inds, env_indices, obs_, next_obs_, env)
+
+    def _samples(self, batch_inds, env_indices, obs_, next_obs_, env) -> DictReplayBufferSamples:
         obs_ = self._normalize_obs(obs_, env)
         next_obs_ = self._normalize_obs(next_obs_, env)
         done = self.dones[batch_inds, env_indices] * (1 - self.timeouts[batch_inds, env_indices])

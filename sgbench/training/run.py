@@ -51,8 +51,11 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     return env
 
 
-def run_training(settings: TrainSettings, progress: bool = True, log=print) -> str:
+def run_training(settings: TrainSettings, progress: bool = True, log=print, callback=None) -> str:
     """Train (or resume, or return the finished checkpoint of) one run; returns the final ``model.zip``.
+
+    ``callback``: an SB3 callback run after the run's own at every step (``sgbench bench train``
+    times a bare SAC beside the training with one); the networks train on ``settings.device``.
 
     A run that fails before its first checkpoint leaves no run folder behind (nothing a rerun
     would take for progress); a plugin's failure names the step and episode."""
@@ -67,7 +70,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print) -> s
     made = [d for d in (run_dir, *run_dir.parents) if not d.exists()]  # a run that dies before its first
     run_dir.mkdir(parents=True, exist_ok=True)                         # checkpoint leaves no folder behind
     try:
-        return _run_training(settings, progress, log, hyper, cur_config, budget, run_dir)
+        return _run_training(settings, progress, log, hyper, cur_config, budget, run_dir, callback)
     except BaseException:
         if made and not (run_dir / "resume" / "state.pkl").exists() and not (run_dir / "model.zip").exists():
             import shutil
@@ -92,7 +95,7 @@ def _plugins(settings: TrainSettings) -> dict:
     return {role: info for role, registry, name in roles if (info := provenance(registry.entry(name)))}
 
 
-def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, budget, run_dir) -> str:
+def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, budget, run_dir, extra_callback=None) -> str:
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
@@ -147,7 +150,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     sb3_logger = configure(str(run_dir / "sb3"), ["csv"] + (["tensorboard"] if tb else []))
 
     if state:
-        model = CirlSAC.load(resume_dir / "model.zip", env=env, device="cpu")
+        model = CirlSAC.load(resume_dir / "model.zip", env=env, device=settings.device)
         model.load_replay_buffer(resume_dir / "replay.pkl")
         restore_rng_state(state["rng"])
         steps_done = int(model.num_timesteps)
@@ -163,7 +166,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
                         train_freq=int(hyper["train_freq"]), gradient_steps=int(hyper["gradient_steps"]),
                         ent_coef=hyper["ent_coef"], target_entropy=hyper["target_entropy"],
                         replay_buffer_class=SceneGraphReplayBuffer, policy_kwargs=policy_kwargs,
-                        seed=settings.seed, device="cpu", verbose=0)
+                        seed=settings.seed, device=settings.device, verbose=0)
         steps_done = 0
         logs.truncate_csv(run_dir / "episodes.csv", 0)
     model.bc_weight = float(hyper["bc_weight"])
@@ -241,7 +244,8 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     try:
         if steps_done < budget:
             try:
-                model.learn(total_timesteps=budget - steps_done, callback=callback, reset_num_timesteps=False,
+                model.learn(total_timesteps=budget - steps_done, reset_num_timesteps=False,
+                            callback=callback if extra_callback is None else [callback, extra_callback],
                             progress_bar=False)
             except PluginError as exc:
                 callback.bar.close()
