@@ -232,7 +232,9 @@ class CurriculumWrapper(gym.Wrapper):
         self.last_episode: dict | None = None
 
     def _episode_seed(self) -> int:
-        return int(np.random.SeedSequence([self.seed, self.episode_index]).generate_state(1)[0] & 0x7FFFFFFF)
+        from sgbench.sim.layout_prefetch import reset_seed
+
+        return reset_seed(self.seed, self.episode_index)
 
     def reset(self, *, seed=None, options=None):
         from sgbench.sim.episode import StartPoseError

@@ -21,17 +21,31 @@ from sgbench.training.imitation import ImitationWrapper
 from sgbench.training.replay import SceneGraphReplayBuffer
 
 
-def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0):
+def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0,
+             prefetch: bool = True):
     """The training env: the task, the progress shaping, the scene-graph observation, the
     imitation (the control module's episodes and labels), the curriculum and the action map,
-    from the inside out. ``episode_index``: where a resumed run's episode count stands."""
+    from the inside out. ``episode_index``: where a resumed run's episode count stands.
+    ``prefetch`` (v2, the layout store on): the coming episodes' layouts are generated ahead
+    in a helper process (:mod:`sgbench.sim.layout_prefetch`), stopped when the env closes."""
     from sgbench.sim.gym_env import NavigationGymEnv
     from sgbench.wrappers import SceneGraphObservation
 
+    from sgbench.sim.layout_prefetch import LayoutPrefetcher, prefetching
+    from sgbench.sim.tasks import get_task_spec
+
+    prefetcher = None  # v2: a helper process generates the coming episodes' layouts (sgbench/sim/layout_prefetch.py)
+    if prefetch and LayoutPrefetcher.wanted(get_task_spec(settings.task, settings.protocol)):
+        prefetcher = LayoutPrefetcher(settings.task, settings.protocol, settings.seed, episode_index)
     grace = int(hyper.get("contact_grace", 0))  # the authors' early-contact grace (physics steps), training only
-    env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder,
-                           protocol=settings.protocol, split="train",  # v2: train layouts only
-                           sim_options=dict(contact_grace_physics_steps=grace) if grace else None)
+    try:
+        env = NavigationGymEnv(task=settings.task, track=settings.track, text_encoder=settings.text_encoder,
+                               protocol=settings.protocol, split="train",  # v2: train layouts only
+                               sim_options=dict(contact_grace_physics_steps=grace) if grace else None)
+    except BaseException:
+        if prefetcher is not None:
+            prefetcher.close()
+        raise
     distance_weight, angle_weight = float(hyper["shaping_distance"]), float(hyper["shaping_angle"])
     if settings.shaping and (distance_weight > 0 or angle_weight > 0):
         from sgbench.shaping import ProgressShaping
@@ -43,6 +57,8 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
                            expert_options=expert_options(hyper), starts=str(hyper["demo_starts"]),
                            labels=str(hyper["expert_labels"]))
     env = CurriculumWrapper(env, curriculum, seed=settings.seed, episode_index=episode_index)
+    if prefetcher is not None:
+        env = prefetching(env, prefetcher)
     action_map = str(hyper["action_map"])
     if action_map != "paper":
         from sgbench.action_maps import AgentAction
