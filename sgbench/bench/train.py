@@ -149,11 +149,12 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     from sgbench.training import run as training_run
     from sgbench.training.checkpoints import read_sidecar
     from sgbench.training.cirl_sac import CirlSAC
-    from sgbench.training.config import TrainSettings, resolve_hyper
+    from sgbench.training.config import TrainSettings, check_device, resolve_hyper
     from sgbench.text import DEFAULT_TEXT_ENCODER
 
     if steps <= 0 or chunk <= 0:
         raise ValueError(f"need steps and chunk > 0, got {steps}, {chunk}")
+    device = check_device(device)  # before anything is made
     torch.set_num_threads(1)
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
     settings = TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,

@@ -29,10 +29,9 @@ def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None
     ``prefetch`` (v2, the layout store on): the coming episodes' layouts are generated ahead
     in a helper process (:mod:`sgbench.sim.layout_prefetch`), stopped when the env closes."""
     from sgbench.sim.gym_env import NavigationGymEnv
-    from sgbench.wrappers import SceneGraphObservation
-
     from sgbench.sim.layout_prefetch import LayoutPrefetcher, prefetching
     from sgbench.sim.tasks import get_task_spec
+    from sgbench.wrappers import SceneGraphObservation
 
     prefetcher = None  # v2: a helper process generates the coming episodes' layouts (sgbench/sim/layout_prefetch.py)
     if prefetch and LayoutPrefetcher.wanted(get_task_spec(settings.task, settings.protocol)):
