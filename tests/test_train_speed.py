@@ -11,7 +11,8 @@ import torch
 
 
 def _train(encoder: str, serve_pooled: bool, steps: int = 160, agent: str = "sac-cirl"):
-    """A short seeded training on pole (v1, the hashing text encoder): (policy weights, actions taken)."""
+    """A short seeded training on two-wall (v2: a new layout, so a new graph, every episode; the hashing
+    text encoder): (policy weights, actions taken)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -23,9 +24,9 @@ def _train(encoder: str, serve_pooled: bool, steps: int = 160, agent: str = "sac
     from sgbench.training.run import make_env
 
     torch.set_num_threads(1)
-    settings = TrainSettings(agent=agent, task="pole", encoder=encoder, text_encoder="hashing")
+    settings = TrainSettings(agent=agent, task="two-wall", protocol=2, encoder=encoder, text_encoder="hashing")
     hyper, cur = resolve_hyper(settings)
-    env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur))])
+    env = DummyVecEnv([lambda: make_env(settings, hyper, Curriculum(cur), prefetch=False)])
     actions = []
 
     class Grab(BaseCallback):
@@ -64,8 +65,10 @@ def test_pooled_rows_train_as_the_padded_graphs(encoder, agent, exact):
             torch.testing.assert_close(fast[key], plain[key], rtol=1e-4, atol=1e-5)
 
 
-def test_pooled_rows_finish_as_the_encoder_forward():
-    """from_pooled(pool(graph)) is forward(graph) for the paper's fixed encoders, in both frames."""
+def test_pooled_rows_finish_as_the_paper_pooling():
+    """from_pooled(pool(graph)) of the paper's fixed encoders against the pooling written out: the
+    most similar node (target) or the similarity-weighted mean of the nodes (scene), its centre
+    relative to the robot in the robot frame; an empty graph gives zeros."""
     from sgbench.encoders import make_encoder, poolable
 
     gen = torch.Generator().manual_seed(1)
@@ -75,12 +78,32 @@ def test_pooled_rows_finish_as_the_encoder_forward():
     mask[2, 4:] = 0.0
     goal = torch.nn.functional.normalize(torch.randn(5, 16, generator=gen), dim=-1)
     pose = torch.randn(5, 3, generator=gen)
-    for name in ("none", "target", "scene"):
-        for options in ([{}] if name == "none" else [{"frame": "robot"}, {"frame": "map"}]):
-            encoder = make_encoder(name, 16, **options)
+    n, m, g, p = (t.double().numpy() for t in (nodes, mask, goal, pose))
+    for name in ("target", "scene"):
+        for frame in ("map", "robot"):
+            encoder = make_encoder(name, 16, frame=frame)
             assert poolable(encoder)
-            torch.testing.assert_close(encoder.from_pooled(encoder.pool(nodes, mask, goal), pose),
-                                       encoder(nodes, mask, goal, pose), rtol=0, atol=1e-6)
+            got = encoder.from_pooled(encoder.pool(nodes, mask, goal), pose).double().numpy()
+            for b in range(5):
+                real = np.flatnonzero(m[b])
+                if not len(real):
+                    np.testing.assert_array_equal(got[b], 0.0)
+                    continue
+                emb = n[b, real, 6:] / np.linalg.norm(n[b, real, 6:], axis=1, keepdims=True)
+                sim = emb @ (g[b] / np.linalg.norm(g[b]))
+                if name == "target":
+                    row = n[b, real[np.argmax(sim)]].copy()
+                else:
+                    w = np.clip(sim, 0, None)
+                    w = w / w.sum() if w.sum() > 1e-8 else np.full(len(real), 1 / len(real))
+                    row = w @ n[b, real]
+                if frame == "robot":
+                    dx, dy = row[3] - p[b, 0], row[4] - p[b, 1]
+                    c, s_ = np.cos(p[b, 2]), np.sin(p[b, 2])
+                    row[3], row[4] = c * dx + s_ * dy, -s_ * dx + c * dy
+                np.testing.assert_allclose(got[b], row, atol=1e-5)
+    none = make_encoder("none", 16)
+    assert poolable(none) and none.from_pooled(none.pool(nodes, mask, goal), pose).shape == (5, 0)
     assert not poolable(make_encoder("attention", 16))
 
 
