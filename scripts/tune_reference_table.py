@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from sgbench.leaderboard import load_records, scored_records
-from sgbench.validity import REFERENCE_SETTINGS, _summary
+from sgbench.validity import REFERENCE_SETTINGS, scored_summary
 
 
 def main() -> int:
@@ -25,7 +25,7 @@ def main() -> int:
         task, name = db.parts[-3], db.parts[-2]
         frame = load_records([db])
         options = frame["agent_options"].iloc[0]
-        s = _summary(frame, task, name)
+        s = scored_summary(frame, task, name)
         scored = scored_records(frame, "2", task)
         rows.append(dict(task=task, agent=frame["agent"].iloc[0], options=options, SR=s["SR"], lo=s["lo"], hi=s["hi"],
                          collisions=scored["collision"].mean(), episodes=len(scored)))

@@ -80,17 +80,12 @@ def episode_validity(task: str, split: str = "test", episodes: int | None = None
     return pd.DataFrame(rows)
 
 
-def _scored(frame: pd.DataFrame, task: str) -> pd.DataFrame:
-    from sgbench.protocol import is_scored, success_distance_of
-
-    return frame[is_scored(frame["start_distance"], success_distance_of(task))]
-
-
-def _summary(records: pd.DataFrame, task: str, key: str) -> dict:
+def scored_summary(records: pd.DataFrame, task: str, key: str) -> dict:
     """SR (scored episodes) with its seed- and layout-aware interval; ``key`` seeds the bootstrap."""
+    from sgbench.leaderboard import scored_records
     from sgbench.stats import row_seed, seed_aware
 
-    r = seed_aware(_scored(records, task), seed=row_seed(key))
+    r = seed_aware(scored_records(records, "2", task), seed=row_seed(key))
     return dict(SR=r.SR, lo=r.SR_lo, hi=r.SR_hi, seeds=r.seeds, basis=r.basis)
 
 
@@ -109,7 +104,7 @@ def learned_none_rows(task: str, split: str, records: str | Path = COMMITTED_V2)
     rows = []
     for (agent, builder), g in frame.groupby(["agent", "builder"]):
         rows.append(dict(agent=f"{agent} none", options=f"builder {builder}", knows="pose, command (learned)",
-                         **_summary(g, task, f"{task}|{split}|{agent}|none")))
+                         **scored_summary(g, task, f"{task}|{split}|{agent}|none")))
     return rows
 
 
@@ -142,7 +137,7 @@ def measure_validity(task: str, split: str = "test", records: str | Path = "runs
                          progress=progress, log=log)
         label = ", ".join(f"{k}={v}" for k, v in sorted(options.items()))
         agents.append(dict(agent=agent, options=label, knows=KNOWS[agent],
-                           **_summary(frame, spec.name, f"{spec.name}|{split}|{agent}")))
+                           **scored_summary(frame, spec.name, f"{spec.name}|{split}|{agent}")))
     if learned is not None:
         agents += learned_none_rows(spec.name, split, learned)
     candidates = [a for a in agents if a["agent"] != "oracle"]
