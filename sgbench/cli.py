@@ -606,7 +606,14 @@ def _cmd_leaderboard(args) -> int:
     tables = leaderboard_tables(frame)
     committed = set(frame.loc[frame["source"].map(_is_committed), "config_hash"]) if len(frame) else set()
     mine = set(frame.loc[~frame["source"].map(_is_committed), "config_hash"]) if len(frame) else set()
+    from sgbench.leaderboard import scored_records
+    from sgbench.stats import improvement_over
+
     for (version, track, task), table in sorted(tables.items()):  # the user's rows beside the committed ones
+        if committed and mine:
+            g = scored_records(frame[(frame["protocol_version"].astype(str) == version) & (frame["track"] == track)
+                                     & (frame["task"] == task)], version, task)  # what the board's numbers count
+            table = table.assign(P_vs_committed=improvement_over(g, table, mine - committed, committed - mine))
         print(f"\n{task} ({track} track, protocol v{version})\n"
               f"{markdown_table(table, mine=mine if committed and mine else None, committed=committed)}")
     for path in write_leaderboard(frame, args.out, tables=tables, html=args.html):

@@ -294,7 +294,9 @@ def _seed_aware_cells(r) -> list[str]:
 def markdown_table(table: pd.DataFrame, mine: set | None = None, committed: set | None = None) -> str:
     """The table in Markdown; with ``mine`` (the config hashes of the user's records), a first column
     ``run`` says which rows are the user's (``yours``), which the committed records' (``committed``)
-    and which both (``yours = committed``: the same agent files, e.g. a shipped checkpoint)."""
+    and which both (``yours = committed``: the same agent files, e.g. a shipped checkpoint), and
+    where the table has ``P_vs_committed`` (:func:`sgbench.stats.improvement_over`) a last column
+    gives each of the user's rows its probability of improvement over each committed row."""
     text = _markdown_table(table)
     if mine is None:
         return text
@@ -308,7 +310,11 @@ def markdown_table(table: pd.DataFrame, mine: set | None = None, committed: set 
 
     lines = text.split("\n")
     marks = ["run", "---"] + [mark(h) for h in table["config_hash"]]
-    return "\n".join(f"|{m}{line}" if i == 1 else f"| {m} {line}" for i, (m, line) in enumerate(zip(marks, lines)))
+    lines = [f"|{m}{line}" if i == 1 else f"| {m} {line}" for i, (m, line) in enumerate(zip(marks, lines))]
+    if "P_vs_committed" in table:  # the user's rows against each committed one (sgbench.stats.improvement_over)
+        extra = ["P(> committed)", "---"] + [str(v or "") for v in table["P_vs_committed"]]
+        lines = [f"{line}{e}|" if i == 1 else f"{line} {e} |" for i, (line, e) in enumerate(zip(lines, extra))]
+    return "\n".join(lines)
 
 
 def _markdown_table(table: pd.DataFrame) -> str:

@@ -383,6 +383,46 @@ def floor_columns(table: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+def improvement_over(frame: pd.DataFrame, table: pd.DataFrame, rows: set, references: set,
+                     reps: int | None = None) -> pd.Series:
+    """``frame``: the records the table's numbers count (protocol v2: the scored episodes).
+
+    For each row of ``table`` whose ``config_hash`` is in ``rows`` (a user's), P(> R) against every
+    row R whose hash is in ``references`` (the committed ones): same split, same agent (with its
+    options, but for what it was trained on) where the references hold one, else every reference
+    row that does not read the target. A text per row, e.g. ``attention 0.00; target 0.50; none
+    1.00`` (rliable's probability of improvement over training seeds, :func:`probability_of_improvement`);
+    empty for other rows."""
+    splits = split_labels(frame)
+    cache: dict = {}
+
+    def stats_of(i):
+        if i not in cache:
+            r = table.loc[i]
+            records = frame[(frame["config_hash"] == r["config_hash"]) & (splits == r.get("split", NO_SPLIT))]
+            cache[i] = seed_aware(records, seed=row_seed(r["config_hash"], r.get("split", NO_SPLIT)), reps=reps)
+        return cache[i]
+
+    agent = "agent_base" if "agent_base" in table else "agent"
+    out = pd.Series("", index=table.index, dtype=object)
+    for i, row in table.iterrows():
+        if row["config_hash"] not in rows:
+            continue
+        same_split = table[(table.get("split", NO_SPLIT) == row.get("split", NO_SPLIT))
+                           & table["config_hash"].isin(references) & (table.index != i)]
+        refs = same_split[same_split[agent] == row[agent]]
+        if refs.empty:
+            refs = same_split[~same_split[agent].map(_base_name).isin(PRIVILEGED_AGENTS)]
+        parts = []
+        for j, ref in refs.iterrows():
+            p, _, _ = probability_of_improvement(stats_of(i), stats_of(j))
+            name = (ref["encoder"] if ref[agent] == row[agent] else
+                    str(ref["agent"]) if _base_name(ref["encoder"]) == "-" else f"{ref['agent']} {ref['encoder']}")
+            parts.append(f"{name} {p:.2f}")
+        out[i] = "; ".join(parts)
+    return out
+
+
 def split_rank(splits: pd.Series) -> pd.Series:
     """Sort key of split labels: test (and v1's single set) first, then val, then any other."""
     return splits.map({"test": 0, NO_SPLIT: 0, "val": 1}).fillna(2).astype(int)

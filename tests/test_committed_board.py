@@ -22,6 +22,9 @@ def test_a_new_run_prints_beside_every_committed_row(tmp_path, capsys, monkeypat
     table = printed.split("two-wall (state track, protocol v2)")[1].split("\n\n")[0]
     for row in ("| random |", "| dagger | ground-truth | scene |", "| dagger | ground-truth | none |", "| oracle |"):
         assert row in table, row
+    assert table.strip().splitlines()[0].endswith("| P(> committed) |")  # the user's row against each committed one
+    mine_row = next(line for line in table.splitlines() if line.startswith("| **yours** | random |"))
+    assert "dagger scene " in mine_row and "spin " in mine_row and "oracle" not in mine_row.split("|")[-2]
     assert main(["leaderboard", str(mine), "--no-committed", "--out", str(tmp_path / "alone")]) == 0
     alone = capsys.readouterr().out
     assert "| random |" in alone and "| dagger |" not in alone
