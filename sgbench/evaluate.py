@@ -133,12 +133,9 @@ def check_config(config: EvalConfig):
 
     _check_task_name(config.task, get_task_spec(config.task, config.protocol))
     check_split(config.protocol_version, config.split)  # a split the protocol lacks fails before anything is written
-    if config.fresh_layouts:
-        if config.protocol_version != "2":
-            raise ValueError(f"--fresh-layouts: task {config.task!r} has one fixed scene (protocol 1), so there are "
-                             f"no fresh layouts; use --protocol 2")
-        if isinstance(config.fresh_layouts, bool) or not isinstance(config.fresh_layouts, int) or config.fresh_layouts < 1:
-            raise ValueError(f"--fresh-layouts must be a whole number of at least 1, got {config.fresh_layouts!r}")
+    if config.fresh_layouts and config.protocol_version != "2":  # its count is fresh_episode_set's to check
+        raise ValueError(f"--fresh-layouts: task {config.task!r} has one fixed scene (protocol 1), so there are "
+                         f"no fresh layouts; use --protocol 2")
     if config.episodes is not None and (isinstance(config.episodes, bool) or not isinstance(config.episodes, int)
                                         or config.episodes < 1):
         raise ValueError(f"--episodes must be a whole number of at least 1, got {config.episodes!r}; leave it out "
