@@ -528,8 +528,11 @@ def _cmd_evaluate(args) -> int:
     from sgbench.evaluate import check_config, evaluate
 
     try:
-        sizes = {c.task: len(load_episode_set(c.task, protocol=str(2 if s[0] else 1), split=s[0]))
-                 for c, s in jobs}
+        from sgbench.sim.episode import DISTANCE_LEVELS
+
+        # a fresh set holds one episode per distance level on each of its layouts (not generated here)
+        sizes = {c.task: (c.fresh_layouts * len(DISTANCE_LEVELS) if c.fresh_layouts else
+                          len(load_episode_set(c.task, protocol=str(2 if s[0] else 1), split=s[0]))) for c, s in jobs}
     except Exception:
         for config, _ in jobs:  # the full check says what is wrong, in the protocol's own words
             check_config(config)
