@@ -10,7 +10,7 @@ Each (variant, seed) is ``sgbench evaluate --agent sac-cirl --protocol 2 --split
 into ``<out>/<variant>/seed<S>/`` (``records.sqlite``, the training run under ``checkpoints/``, the
 command's output in ``evaluate.log``): it trains once (the standard ``baseline`` takes the shipped
 checkpoint, which is that training), then plays the val episodes. One run at a time, seed-major (seed
-0 of every variant before any seed 1). Resumable: rerun the same command; a finished (variant, seed)
+0 of every variant before any seed 1); ``--jobs 2`` runs two side by side (one core each). Resumable: rerun the same command; a finished (variant, seed)
 is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
 
 After each run, ``<out>/summary.md`` and ``summary.csv``: per variant, val SR with its seed-aware 95%
@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import threading
+from concurrent.futures import ThreadPoolExecutor
 import os
 import sqlite3
 import subprocess
@@ -161,6 +163,7 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--options", nargs="+", default=list(VARIANTS), metavar="VARIANT",
                    help=f"variants to run (default all): {', '.join(VARIANTS)}")
+    p.add_argument("--jobs", type=int, default=1, help="runs side by side (default 1; one core each)")
     p.add_argument("--summary", action="store_true", help="only write the summary of what has finished")
     p.add_argument("--sgbench", default=str(Path(sys.executable).parent / "sgbench"))
     args = p.parse_args(argv)
@@ -173,13 +176,23 @@ def main(argv=None) -> int:
     failed = 0
     if not args.summary:
         os.environ.setdefault("OMP_NUM_THREADS", "1")
+        todo = []
         for seed in args.seeds:  # seed-major: seed 0 of every variant first
             for variant in args.options:
                 if recorded(args.out / variant / f"seed{seed}") >= full:
                     print(f"skip {variant} seed {seed}: {full} val episodes recorded", flush=True)
-                    continue
-                failed += run_one(args.sgbench, args.out, variant, seed) != 0
+                else:
+                    todo.append((variant, seed))
+        lock = threading.Lock()
+
+        def one(job: tuple[str, int]) -> int:
+            rc = run_one(args.sgbench, args.out, *job)
+            with lock:  # one summary writer at a time
                 summary(args.out, args.seeds, args.options, full)
+            return rc
+
+        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            failed = sum(rc != 0 for rc in pool.map(one, todo))
     summary(args.out, args.seeds, args.options, full)
     print((args.out / "summary.md").read_text())
     return 1 if failed else 0
