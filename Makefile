@@ -1,5 +1,6 @@
 # Two entry points (see README): `make demo` (the main job) and `make test`.
-# Both run the idempotent set-up first; it installs only what is missing.
+# Both run the idempotent set-up first; it installs only what is missing (the demo's, SGBENCH_SETUP=run,
+# no test tools and no browser).
 VENV ?= .venv
 export SGBENCH_VENV := $(abspath $(VENV))
 
@@ -8,7 +9,8 @@ export SGBENCH_VENV := $(abspath $(VENV))
 setup:
 	bash scripts/setup.sh
 
-demo: setup
+demo:
+	SGBENCH_SETUP=run bash scripts/setup.sh
 	$(VENV)/bin/sgbench demo --workers 2 --out out/demo
 
 test: setup

@@ -8,18 +8,24 @@
 #   2. a virtual environment in .venv (override with SGBENCH_VENV);
 #   3. PyTorch: a CPU build on a machine without an NVIDIA driver (an unpinned
 #      `torch` would pull a multi-GB CUDA build);
-#   4. sgbench itself, editable, with its test extras;
+#   4. sgbench itself, editable (with its test extras unless SGBENCH_SETUP=run: `make demo`
+#      needs no test tools and no browser);
 #   5. a Vulkan device for SAPIEN's renderer: where none is usable, a recent Mesa
 #      lavapipe (software Vulkan on the CPU). Debian 12's own Mesa (22.3) is too old
 #      for SAPIEN 3, so on bookworm it comes from bookworm-backports (Mesa >= 24.3).
 #
-# Safe to run again: a second run checks and installs nothing.
+# Packages are installed with uv (itself installed from the package index first: it resolves and
+# installs in parallel, about 1 minute for everything against about 3 with pip), or with pip where
+# uv cannot be had or fails. Safe to run again: a second run checks and installs nothing.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${SGBENCH_VENV:-$here/.venv}"
 python="${PYTHON:-python3}"
 torch_version="2.13.0"
+purpose="${SGBENCH_SETUP:-test}"  # test: everything; run: what `make demo` and the CLI need
+case "$purpose" in test|run) ;; *) printf '[setup] error: SGBENCH_SETUP=%s: use test or run\n' "$purpose" >&2; exit 2;; esac
+if [ "$purpose" = run ]; then SGBENCH_NO_BROWSER=1; fi
 say() { printf '[setup] %s\n' "$*"; }
 
 sudo_cmd=()
@@ -55,26 +61,49 @@ if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv"
 fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
+if [ ! -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
+  "${pip[@]}" install uv >/dev/null 2>&1 || say "uv is not available from the package index: installing with pip"
+fi
+install() {  # install ARGS...: uv where it works (same find-links as pip), pip otherwise
+  if [ -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
+    local links=()
+    if [ -n "${PIP_FIND_LINKS:-}" ]; then links=(--find-links "$PIP_FIND_LINKS"); fi
+    "$venv/bin/uv" pip install -q --compile-bytecode --python "$venv/bin/python" "${links[@]}" "$@" && return 0
+    say "uv failed; trying pip"
+  fi
+  "${pip[@]}" install "$@"
+}
+offers_cpu_torch() {  # does the default index (or find-links) offer a +cpu build of torch?
+  if [ -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
+    local links=()
+    if [ -n "${PIP_FIND_LINKS:-}" ]; then links=(--find-links "$PIP_FIND_LINKS"); fi
+    "$venv/bin/uv" pip install --dry-run --python "$venv/bin/python" "${links[@]}" "torch==$torch_version" 2>&1 | grep -q '+cpu'
+  else
+    "${pip[@]}" install --dry-run --no-deps --report - "torch==$torch_version" 2>/dev/null | grep -q '+cpu'
+  fi
+}
 
 # 3. PyTorch -------------------------------------------------------------------
 if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
   if command -v nvidia-smi >/dev/null && nvidia-smi -L >/dev/null 2>&1; then
     say "installing torch==$torch_version (NVIDIA driver found: default CUDA build)"
-    "${pip[@]}" install "torch==$torch_version"
-  elif "${pip[@]}" install --dry-run --no-deps --report - "torch==$torch_version" 2>/dev/null | grep -q '+cpu'; then
+    install "torch==$torch_version"
+  elif offers_cpu_torch; then
     say "installing torch==$torch_version, CPU build (no NVIDIA driver; the default index offers one)"
-    "${pip[@]}" install "torch==$torch_version"
+    install "torch==$torch_version"
   else
     say "installing torch==$torch_version, CPU build from PyTorch's CPU index (no NVIDIA driver)"
-    "${pip[@]}" install "torch==$torch_version" --extra-index-url https://download.pytorch.org/whl/cpu
+    install "torch==$torch_version" --extra-index-url https://download.pytorch.org/whl/cpu
   fi
 fi
 
 # 4. sgbench and its dependencies --------------------------------------------
-stamp="$venv/.sgbench-installed"
+stamp="$venv/.sgbench-installed-$purpose"
+if [ "$purpose" = test ] && [ -f "$venv/.sgbench-installed" ]; then stamp="$venv/.sgbench-installed"; fi  # older set-ups
 if [ ! -f "$stamp" ] || [ "$here/pyproject.toml" -nt "$stamp" ]; then
-  say "installing sgbench and its dependencies into $venv"
-  "${pip[@]}" install -e "$here[test]"
+  if [ "$purpose" = test ]; then target="$here[test]"; note=""; else target="$here"; note=" (no test tools)"; fi
+  say "installing sgbench and its dependencies into $venv$note"
+  install -e "$target"
   touch "$stamp"
 fi
 
