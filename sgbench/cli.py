@@ -136,11 +136,9 @@ def _cmd_demo(args) -> int:
                             episodes=args.episodes, protocol=args.protocol, split=split, agent_options=dict(options))
         if agent in TRAINED_AGENTS:  # the shipped checkpoints only: the demo never trains
             shipped = _demo_seeds(args.task, agent, args.protocol)
-            # one seed (None) shows a shipped checkpoint's row beside the committed one
-            seeds = shipped[:1] if args.seeds is None else [s for s in shipped if s in args.seeds]
+            seeds = shipped if args.all_seeds else shipped[:1]  # one shows a shipped checkpoint's row
             if not seeds:
-                which = "" if args.seeds is None else f" for seeds {','.join(map(str, args.seeds))}"
-                print(f"{agent}: no checkpoint shipped for {args.task!r}{which} in baselines/checkpoints/{agent}/; skipped "
+                print(f"{agent}: no checkpoint shipped for {args.task!r} in baselines/checkpoints/{agent}/; skipped "
                       f"(train one with `sgbench train --agent {agent} --task {args.task}`)")
                 continue
             config = replace(config, encoder="scene", seeds=tuple(seeds))
@@ -951,10 +949,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="pole", help="a task (sgbench tasks)")
     p.add_argument("--agents", nargs="+", default=",".join(DEMO_AGENTS), type=_comma_list, metavar="A,B",
                    help="agents, comma-separated; a trained agent (dagger, sac-cirl) runs its shipped "
-                        "scene-encoder checkpoints (see --seeds; one with none shipped is skipped)")
-    p.add_argument("--seeds", default=None, type=_parse_seeds, metavar="S,T",
-                   help="the trained agents' training seeds to play, comma-separated, each from its shipped "
-                        "checkpoint (None: the first shipped seed)")
+                        "scene-encoder checkpoints (see --all-seeds; one with none shipped is skipped)")
+    p.add_argument("--all-seeds", action="store_true",
+                   help="play every shipped seed of a trained agent (without it: the first shipped seed)")
     p.add_argument("--protocol", type=int, default=2, choices=[1, 2],
                    help=PROTOCOL_HELP + "; the demo plays v2's test split, v1 the paper's fixed scenes")
     p.add_argument("--workers", type=int, default=1, help=WORKERS_HELP)

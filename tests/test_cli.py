@@ -220,3 +220,17 @@ def test_bench_startup_times_the_cli_against_a_bare_python(tmp_path, capsys):
     for r in rows:
         assert r["seconds"] > 0 and r["ratio"] == pytest.approx(r["seconds"] / r["bare_seconds"])
     assert "python -c pass" in capsys.readouterr().out
+
+
+def test_demo_plays_one_shipped_seed_beside_the_committed_rows(tmp_path, capsys):
+    from sgbench.leaderboard import load_records
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--agents", "oracle,dagger", "--episodes", "3", "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    records = load_records([out])
+    dagger = records[records["agent"] == "dagger"]
+    assert sorted(set(dagger["seed"])) == [1]  # the first shipped seed of pole's scene checkpoints, not all
+    assert set(records["split"]) == {"test"} and set(records["protocol_version"].astype(str)) == {"2"}
+    assert "| **yours** | oracle" in text and "| yours = committed | dagger | ground-truth | scene" in text
+    assert "| committed | dagger | ground-truth | attention" in text
