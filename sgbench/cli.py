@@ -982,7 +982,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None, metavar="K", help="(eval) episodes to play (None: 20)")
     p.add_argument("--device", default="cpu", help="(train) where the networks train: cpu, or cuda / cuda:N")
     p.add_argument("--cold-store", action="store_true",
-                   help="(train, protocol 2) start from an empty layout store, as a machine that never generated them")
+                   help="(train, protocol 2) start from an empty layout store, as a fresh machine (the shipped "
+                        "train-layout packs still answer; SGBENCH_LAYOUT_PACK=off ignores them too)")
     opts(p, "--hyper", "the training (train): a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_bench)

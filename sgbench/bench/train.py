@@ -21,7 +21,9 @@ cost on top of SB3 itself. The two alternate in the same process, ``chunk`` step
 agent's, so the agent trains as it would alone), so a machine whose load changes during
 the run slows both alike. Steps/s counts the time inside SB3's ``learn`` (not the
 start-up). ``cold_store``: the agent's v2 layouts start from an empty layout store (in
-memory and on disk), as on a machine that never generated them.
+memory and on disk), as on a fresh machine that never generated them: the train-layout packs
+shipped with the package still answer (:mod:`sgbench.sim.layout_store`); with
+``SGBENCH_LAYOUT_PACK=off`` as well every layout is generated (ahead of need, by the helper).
 """
 
 from __future__ import annotations

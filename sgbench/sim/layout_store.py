@@ -18,6 +18,15 @@ layout is only kept in memory.
 
 The root is ``$SGBENCH_LAYOUT_STORE``, else ``$XDG_CACHE_HOME/sgbench/layouts``, else
 ``~/.cache/sgbench/layouts``; ``SGBENCH_LAYOUT_STORE=off`` turns the store off.
+
+Behind the disk store lies a read-only one shipped with the package: the *train-layout pack*,
+``assets/train-layouts/<spec>-<generator>.jsonl.xz`` beside this module, which holds the train
+layouts that standard trainings draw (:data:`PACK_SEEDS` x the first :data:`PACK_EPISODES`
+episodes, ids from :func:`sgbench.sim.layout_prefetch.episode_layout`), so that a fresh machine
+trains at the speed of a warm store. A line is ``<layout id>\t<spec JSON>``, the same JSON as a
+store file. A pack of another generator is never read (its name says which); ``scripts/
+pack_layouts.py`` writes the packs again after the generator changes (``tests/test_layout_pack.py``
+says when), and ``SGBENCH_LAYOUT_PACK=off`` ignores them.
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import lzma
 import os
 import tempfile
 from pathlib import Path
@@ -58,23 +68,90 @@ def generator_hash() -> str:
     return digest.hexdigest()[:16]
 
 
+PACK_DIR = Path(__file__).resolve().parent / "assets" / "train-layouts"
+"""Where the train-layout packs lie."""
+PACK_SEEDS = (0, 1, 2)
+"""Training seeds whose layouts the packs hold (the published grids' seeds)."""
+PACK_EPISODES = 800
+"""Episodes of each seed whose layouts the packs hold (a standard ``dagger`` run plays 376-703 on v2,
+``sac-cirl`` 316-409); later ones come from the store, or are generated ahead of need
+(:mod:`sgbench.sim.layout_prefetch`)."""
+
+
+def pack_path(spec_hash: str) -> Path:
+    """The train-layout pack of the spec with content hash ``spec_hash`` for the current generator."""
+    return PACK_DIR / f"{spec_hash[:16]}-{generator_hash()}.jsonl.xz"
+
+
+@functools.lru_cache(maxsize=16)
+def _pack(spec_hash: str) -> dict[int, str]:
+    """The pack's layouts as ``{id: spec JSON}`` (empty where there is no pack, or it is unreadable)."""
+    if os.environ.get("SGBENCH_LAYOUT_PACK", "").strip().lower() in ("off", "0", "none", "false"):
+        return {}
+    try:
+        with lzma.open(pack_path(spec_hash), "rt", encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except (OSError, lzma.LZMAError, EOFError):
+        return {}
+    out = {}
+    for line in lines:
+        layout, _, blob = line.partition("\t")
+        if layout.isdigit() and blob:
+            out[int(layout)] = blob
+    return out
+
+
+def shipped(spec_hash: str, layout: int):
+    """Layout ``layout`` from the spec's train-layout pack (a :class:`~sgbench.sim.spec.TaskSpec`),
+    or ``None`` where the pack does not hold it."""
+    from sgbench.sim.spec import TaskSpec
+
+    blob = _pack(spec_hash).get(int(layout))
+    if blob is None:
+        return None
+    try:
+        made = TaskSpec.model_validate(json.loads(blob))
+    except ValueError:
+        return None
+    return made if made.layout == int(layout) else None
+
+
+def write_pack(spec_hash: str, layouts: dict) -> Path:
+    """Write the pack of ``layouts`` (``{id: TaskSpec}``) for the spec ``spec_hash`` and the current
+    generator, whole or not at all; returns its path."""
+    from sgbench.files import write_atomic
+
+    lines = [f"{int(i)}\t{json.dumps(made.model_dump(mode='json'), sort_keys=True)}" for i, made in sorted(layouts.items())]
+    path = pack_path(spec_hash)
+
+    def write(tmp: Path) -> None:
+        with lzma.open(tmp, "wt", encoding="utf-8", preset=9) as f:
+            f.write("\n".join(lines) + "\n")
+
+    write_atomic(path, write)
+    _pack.cache_clear()
+    return path
+
+
 def _path(root: Path, spec_hash: str, layout: int) -> Path:
     return root / generator_hash() / spec_hash[:16] / f"{int(layout)}.json"
 
 
 def load(spec_hash: str, layout: int):
-    """The stored layout (a :class:`~sgbench.sim.spec.TaskSpec`), or ``None`` if there is none
-    (or the store is off, or the file is unreadable or holds another layout)."""
+    """The stored layout (a :class:`~sgbench.sim.spec.TaskSpec`): from the disk store, else from the
+    shipped train-layout pack; ``None`` if neither holds it (a disk file that is unreadable or holds
+    another layout counts as none)."""
     from sgbench.sim.spec import TaskSpec
 
     root = store_root()
-    if root is None:
-        return None
-    try:
-        made = TaskSpec.model_validate(json.loads(_path(root, spec_hash, layout).read_text()))
-    except (OSError, ValueError):  # none yet, half a disk, an old format: generate it again
-        return None
-    return made if made.layout == int(layout) else None
+    if root is not None:
+        try:
+            made = TaskSpec.model_validate(json.loads(_path(root, spec_hash, layout).read_text()))
+        except (OSError, ValueError):  # none yet, half a disk, an old format: the pack, or generate it
+            made = None
+        if made is not None and made.layout == int(layout):
+            return made
+    return shipped(spec_hash, layout)
 
 
 def save(spec_hash: str, layout: int, made) -> None:
