@@ -99,8 +99,9 @@ fi
 
 # 4. sgbench and its dependencies --------------------------------------------
 stamp="$venv/.sgbench-installed-$purpose"
-if [ "$purpose" = test ] && [ -f "$venv/.sgbench-installed" ]; then stamp="$venv/.sgbench-installed"; fi  # older set-ups
-if [ ! -f "$stamp" ] || [ "$here/pyproject.toml" -nt "$stamp" ]; then
+fresh() { [ -f "$1" ] && ! [ "$here/pyproject.toml" -nt "$1" ]; }  # installed since pyproject.toml changed
+# the test set-up holds the run set-up's packages too (.sgbench-installed: an older set-up's test stamp)
+if ! fresh "$stamp" && ! fresh "$venv/.sgbench-installed-test" && ! fresh "$venv/.sgbench-installed"; then
   if [ "$purpose" = test ]; then target="$here[test]"; note=""; else target="$here"; note=" (no test tools)"; fi
   say "installing sgbench and its dependencies into $venv$note"
   install -e "$target"
