@@ -15,8 +15,8 @@ trained on name its training builder in the run's agent options (``train_builder
 **The board.** :func:`robustness_curves` finds, in any records, the configurations that
 differ only in the builder's ``level`` (two levels or more): one *curve* each. Per level:
 the seed-aware SR and its 95% interval (:func:`sgbench.stats.seed_aware`, the same numbers
-as that row of the ordinary board) and the mean over its episodes of each graph-quality
-column. Each curve's reference is the graph-free ``none`` encoder of the same agent
+as that row of the ordinary board: on protocol v2 its scored episodes only) and the mean over
+those episodes of each graph-quality column. Each curve's reference is the graph-free ``none`` encoder of the same agent
 (options but ``train_builder``), budget, task, track and split: its SR does not depend on
 the graph. Where several ``none`` configurations qualify, the one with the most records
 (then ground-truth or no builder, then the lowest level, then the config hash) is used.
@@ -203,6 +203,22 @@ def _stats(frame: pd.DataFrame, config_hash: str, split: str, cache: dict):
     return cache[config_hash, split]
 
 
+def _scored(frame: pd.DataFrame) -> pd.DataFrame:
+    """The records that count, as on the ordinary board (:func:`sgbench.leaderboard.scored_records`):
+    on protocol v2 the episodes whose start lies beyond the task's success distance plus
+    :data:`sgbench.protocol.SCORING_MARGIN` (m); every episode on v1."""
+    from sgbench.protocol import is_scored, success_distance_of
+
+    if "start_distance" not in frame:
+        return frame
+    keep = np.ones(len(frame), dtype=bool)
+    v2 = (frame["protocol_version"].astype(str) == "2").to_numpy()
+    for task in frame.loc[v2, "task"].unique():
+        rows = v2 & (frame["task"] == task).to_numpy()
+        keep[rows] = is_scored(frame.loc[rows, "start_distance"], success_distance_of(str(task)))
+    return frame[keep]
+
+
 def robustness_curves(frame: pd.DataFrame) -> pd.DataFrame:
     """The points of every curve in ``frame`` (records as :func:`sgbench.leaderboard.load_records`
     gives them): one row per (curve, level) with ``curve`` (a number), the curve's labels,
@@ -213,6 +229,7 @@ def robustness_curves(frame: pd.DataFrame) -> pd.DataFrame:
     where no configuration has records at two levels or more."""
     if frame.empty or "builder_options" not in frame:
         return pd.DataFrame()
+    frame = _scored(frame)
     runs = _runs(frame)
     swept = runs[runs["level"].notna()]
     refs = runs[runs["encoder"].map(lambda e: str(e).split(" (")[0]) == "none"]
@@ -352,7 +369,9 @@ def markdown(curves: pd.DataFrame, verdicts: pd.DataFrame, image: str = "robustn
              "`sgbench/builders/noisy.py`). Graph quality is the mean over the level's episodes of the quality of "
              "the graph each episode's agent saw, as `sgbench graph-quality` scores it (node recall: objects found "
              "with their tag and box IoU >= 0.25; mIoU: semantic segmentation of the ground-truth box surfaces; "
-             "`sgbench/quality.py`). SR is the seed-aware mean with its 95% interval (`sgbench/stats.py`). The "
+             "`sgbench/quality.py`). SR is the seed-aware mean with its 95% interval (`sgbench/stats.py`). On "
+             "protocol v2 every figure counts the scored episodes only (the start beyond the success distance "
+             "plus 0.25 m), as the ordinary board does. The "
              "reference is the graph-free `none` encoder of the same agent, budget, task and split, whose SR does "
              "not depend on the graph. Success rates in %.", "",
              "## Where each encoder stops beating `none`", "",

@@ -431,3 +431,24 @@ def test_a_swept_checkpoints_training_curve_is_named_after_the_graphs_it_was_tra
                                agent_options=json.dumps({"train_builder": "ground-truth"})) for level in (0, 1)])
     written = write_training_figures(frame, tmp_path / "training")
     assert [p.name for p in written] == ["two-wall-state-dagger-ground-truth-target.png"]
+
+
+def test_a_v2_curve_counts_the_scored_episodes_only_as_the_ordinary_board_does(monkeypatch):
+    """Protocol v2 scores only the starts beyond the success distance + 0.25 m (two-wall: 1.1 m, so
+    the 1.0 m starts of ``_synthetic`` are not scored): a curve's SR, episodes and reference are
+    those of the ordinary board's rows, not of every episode played."""
+    from sgbench import stats
+    from sgbench.leaderboard import leaderboard_tables
+    from sgbench.robustness import robustness_curves
+
+    monkeypatch.setattr(stats, "REPS", 200)
+    frame = _synthetic({"target": [(0.0, 0.5, 1.0, 1.0), (1.0, 0.5, 0.6, 0.7)]}, none_sr=0.5)
+    near = frame["start_distance"] == 1.0
+    frame.loc[near, "success"] = 1  # won on the spot: not scored
+    frame.loc[~near & (frame["encoder"] == "none"), "success"] = 0
+    curves = robustness_curves(frame)
+    assert (curves["episodes"] == 2 * 100).all()  # two seeds, the 100 scored starts of each
+    assert curves["SR"].tolist() == pytest.approx([0.5, 0.5]) and (curves["none_SR"] == 0.0).all()
+    board = next(iter(leaderboard_tables(frame).values()))
+    row = board[(board["encoder"] == "target") & board["builder"].str.contains("level=1.0")].iloc[0]
+    assert row["SR"] == pytest.approx(curves.set_index("level").loc[1.0, "SR"])
