@@ -565,20 +565,30 @@ def _cmd_evaluate(args) -> int:
             frames.append(evaluate(replace(config, split=split), progress=not args.quiet,
                                    log=(lambda m: None) if args.quiet else print))
     progress.close()
-    from sgbench.evaluate import summarize
-
     for frame in frames:
-        _print_summary(frame, summarize(frame), Path(args.out))
+        _print_summary(frame, Path(args.out))
     return 0
 
 
-def _print_summary(frame, table, out: Path) -> None:
+def _print_summary(frame, out: Path) -> None:
+    """One run's summary per seed, of the episodes its board counts (protocol v2: the scored ones)."""
+    from sgbench.evaluate import summarize
+    from sgbench.protocol import SCORING_MARGIN, is_scored, success_distance_of
+
     first = frame.iloc[0]
     split = first.get("split")
+    counted, what = frame, ""
+    if str(first.get("protocol_version")) == "2":
+        counted = frame[is_scored(frame["start_distance"], success_distance_of(first["task"]))]
+        what = f"; SR of the {len(counted)} scored episodes (starts beyond the success distance + {SCORING_MARGIN:g} m), as the board"
+        if counted.empty:
+            print(f"\n{first['task']}: none of the {len(frame)} episodes recorded in {out / 'records.sqlite'} is scored "
+                  f"(every start lies within the success distance + {SCORING_MARGIN:g} m)")
+            return
     print(f"\n{first['task']}{f' ({split})' if isinstance(split, str) else ''} / agent {first['agent']} / builder "
           f"{first['builder']} / encoder {first['encoder']} ({first['track']} track): {len(frame)} episode records in "
-          f"{out / 'records.sqlite'}")
-    shown = table.copy()
+          f"{out / 'records.sqlite'}{what}")
+    shown = summarize(counted).copy()
     for col in shown.columns:
         if col.startswith("SR") or col in ("collision", "time_out"):
             shown[col] = shown[col].map(lambda v: f"{100 * v:.1f}" if v == v else "")
@@ -659,7 +669,7 @@ def _cmd_robustness(args) -> int:
           f"{Path(base.out) / 'records.sqlite'}")
     shown = table.assign(SR=table["SR"].map(lambda v: f"{100 * v:.1f}"))
     print(shown.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
-    print("(SR in % over every seed's episodes; graph_*: mean quality of the episodes' graphs; "
+    print("(SR in % over every seed's scored episodes; graph_*: mean quality of those episodes' graphs; "
           "`sgbench leaderboard` draws the curves with seed-aware bands)")
     return 0
 

@@ -112,7 +112,8 @@ def sweep_base(config):
 def robustness(base, levels=DEFAULT_LEVELS, noise: str = "per-layout", progress: bool = True,
                log: Callable[[str], None] = print) -> pd.DataFrame:
     """Evaluate ``base`` (an :class:`~sgbench.evaluate.EvalConfig` from :func:`sweep_base`) at
-    every level; returns one row per level (SR, quality means, episodes). Every level's
+    every level; returns one row per level (SR, quality means, episodes: of the scored episodes, as
+    the board). Every level's
     configuration is checked before anything is written or trained."""
     from sgbench.evaluate import check_config, evaluate
 
@@ -123,7 +124,7 @@ def robustness(base, levels=DEFAULT_LEVELS, noise: str = "per-layout", progress:
     for i, (level, config) in enumerate(zip(levels, configs)):
         log(f"robustness: level {level:g} ({i + 1} of {len(configs)}), {config.builder} "
             f"{json.dumps(config.builder_options, sort_keys=True)}")
-        frame = evaluate(config, progress=progress, log=log)
+        frame = _scored(evaluate(config, progress=progress, log=log))  # the episodes the board counts
         row = dict(level=float(level), episodes=len(frame), seeds=int(frame["seed"].nunique()),
                    SR=float(frame["success"].mean()))
         row.update({c: _mean(frame, c) for c in GRAPH_QUALITY_COLUMNS})

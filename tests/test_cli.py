@@ -234,3 +234,18 @@ def test_demo_plays_one_shipped_seed_beside_the_committed_rows(tmp_path, capsys)
     assert set(records["split"]) == {"test"} and set(records["protocol_version"].astype(str)) == {"2"}
     assert "| **yours** | oracle" in text and "| yours = committed | dagger | ground-truth | scene" in text
     assert "| committed | dagger | ground-truth | attention" in text
+
+
+def test_evaluate_on_protocol_2_summarises_the_scored_episodes_as_the_board_does(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["evaluate", "--task", "pole", "--protocol", "2", "--split", "val", "--agent", "spin",
+                 "--episodes", "6", "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    from sgbench.leaderboard import load_records
+
+    records = load_records([out])
+    scored = records[records["start_distance"] > 1.35]
+    assert 0 < len(scored) < len(records)  # the subset holds a start inside the success distance + margin
+    assert f"SR of the {len(scored)} scored episodes" in text
+    mean = [line for line in text.splitlines() if line.strip().startswith("mean")][0]
+    assert f" {len(scored)} " in f" {mean} " and " 0.0 " in f" {mean} "  # spin wins only unscored starts

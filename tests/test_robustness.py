@@ -269,8 +269,10 @@ def test_robustness_trains_once_and_plays_that_checkpoint_at_every_level(tmp_pat
     base = sweep_base(config)
     assert base.train_builder == "ground-truth" and (base.protocol, base.split) == (2, "test")
     table = robustness(base, (0.0, 1.0), progress=False, log=lambda m: None)
-    assert list(table["level"]) == [0.0, 1.0] and (table["episodes"] == 2).all()
     frame = _records(tmp_path / "rob" / "records.sqlite")
+    scored = frame[frame["start_distance"] > 1.1 + 0.25]  # two-wall's success distance + the scoring margin
+    assert len(frame) == 4 and 0 < len(scored) < len(frame)
+    assert list(table["level"]) == [0.0, 1.0] and (table["episodes"] == len(scored) // 2).all()  # as the board
     assert frame["checkpoint"].nunique() == 1 and frame["run_id"].nunique() == 2
     assert len(list((tmp_path / "rob" / "checkpoints").iterdir())) == 1  # one training run
     options = json.loads(frame["agent_options"].iloc[0])
