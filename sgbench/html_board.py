@@ -121,11 +121,17 @@ def _rel(target: Path, page_dir: Path) -> str:
 
 
 def _existing(path, roots) -> Path | None:
-    """``path`` as recorded (absolute, or relative to one of ``roots``) where that file exists."""
+    """``path`` as recorded (relative to one of ``roots``, or absolute: then this checkout's copy of a
+    file under ``baselines/`` first, as a checkpoint recorded on another checkout) where that file exists."""
     if path is None or (isinstance(path, float) and path != path) or not str(path):
         return None
     p = Path(str(path))
-    for candidate in ([p] if p.is_absolute() else [root / p for root in roots]):
+    candidates = [root / p for root in roots]
+    if p.is_absolute():  # recorded on another checkout: this one's copy of a shipped file first
+        candidates = [p]
+        if "baselines" in p.parts:
+            candidates.insert(0, REPO_ROOT.joinpath(*p.parts[p.parts.index("baselines"):]))
+    for candidate in candidates:
         if candidate.exists():
             return candidate
     return None

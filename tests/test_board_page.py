@@ -181,3 +181,12 @@ def test_the_page_sorts_in_headless_chromium(frame, tmp_path):
     finally:
         driver.quit()
     assert (tmp_path / "board.png").stat().st_size > 10_000
+
+
+def test_a_checkpoint_recorded_on_another_checkout_links_to_this_ones_copy(tmp_path):
+    from sgbench.html_board import REPO_ROOT, _existing
+
+    shipped = next((REPO_ROOT / "baselines" / "checkpoints").glob("*/*/model.zip"))
+    elsewhere = Path("/elsewhere/checkout") / shipped.relative_to(REPO_ROOT)
+    assert _existing(str(elsewhere), [tmp_path]) == REPO_ROOT / shipped.relative_to(REPO_ROOT)
+    assert _existing("/elsewhere/checkout/nothing.zip", [tmp_path]) is None
