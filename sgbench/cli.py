@@ -668,13 +668,15 @@ def _cmd_train(args) -> int:
     from sgbench.registry import parse_options
     from sgbench.training.config import TrainSettings
     from sgbench.training.run import run_training
+    from sgbench.training.snapshots import parse_snapshots
 
     settings = TrainSettings(
         task=args.task, builder=args.builder or "ground-truth", builder_options=parse_options(args.builder_opt),
         encoder=args.encoder or "scene", encoder_options=parse_options(args.encoder_opt),
         text_encoder=args.text_encoder, track=args.track, seed=args.seed, budget=args.budget, out=args.out, curriculum=args.curriculum,
         imitation=args.imitation, imitation_share=args.imitation_share, shaping=args.shaping,
-        hyper=parse_options(args.hyper), protocol=args.protocol, agent=args.agent, device=args.device)
+        hyper=parse_options(args.hyper), protocol=args.protocol, agent=args.agent, device=args.device,
+        snapshots=parse_snapshots(args.snapshots))
     path = run_training(settings, progress=not args.quiet)
     print(f"checkpoint: {path}")
     return 0
@@ -892,6 +894,10 @@ def build_parser() -> argparse.ArgumentParser:
     opts(p, "--hyper", "the training: a [hyper] value of baselines/<agent>.toml, e.g. bc_weight=0")
     p.add_argument("--device", default="cpu", help="where the networks train: cpu, or cuda / cuda:N where torch "
                                                    "sees a CUDA device (scripts/setup.sh installs the matching torch)")
+    p.add_argument("--snapshots", default=None, metavar="STEPS",
+                   help="also save the policy when the run reaches these step counts, comma-separated, e.g. "
+                        "12000,25000,50000: <run>/snapshots/<steps>/model.zip, each evaluable with sgbench evaluate "
+                        "--checkpoint as a training of that many steps; the training itself is unchanged")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_train)
 

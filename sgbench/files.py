@@ -15,3 +15,24 @@ def write_atomic(path: str | Path, write: Callable[[Path], object]) -> None:
     tmp = path.with_name(f".{path.name}.tmp")
     write(tmp)
     os.replace(tmp, path)
+
+
+def write_folder_atomic(path: str | Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` fills a temporary folder beside ``path`` (``.<name>.tmp``, emptied first: a
+    kill's leftover), which then becomes ``path`` in one rename: ``path`` appears whole or not at
+    all. ``path`` must not exist yet (a folder is not replaced)."""
+    import shutil
+
+    path = Path(path)
+    if path.exists():
+        raise FileExistsError(f"{path} exists already")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

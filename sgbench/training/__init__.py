@@ -29,5 +29,6 @@ The pieces:
 Output folder (``out_dir/<agent>-<task>-<builder>-<encoder>-<track>[-v2]-seed<S>/``): ``model.zip`` +
 ``model.json`` (the final checkpoint and its sidecar), ``resume/`` (the last periodic
 checkpoint), ``episodes.csv``, ``curriculum.png``, ``success.png``, ``sb3/`` (SB3's
-progress CSV, and TensorBoard events when tensorboard is installed).
+progress CSV, and TensorBoard events when tensorboard is installed), and with ``--snapshots``
+``snapshots/<steps>/`` (:mod:`.snapshots`: the policy at those step counts, each evaluable).
 """

@@ -160,6 +160,10 @@ class TrainSettings:
     device: str = "cpu"
     """Where the networks train: ``cpu`` or ``cuda`` (``cuda:N``), where torch sees a CUDA device
     (:func:`check_device`). Not part of the run's identity: a run resumes on either."""
+    snapshots: tuple[int, ...] = ()
+    """Step counts at which the run also saves an evaluable checkpoint of its policy
+    (:mod:`sgbench.training.snapshots`: ``<run dir>/snapshots/<steps>/model.zip``). Not part of the
+    run's identity: snapshots change nothing in the training."""
 
     def __post_init__(self):
         check_agent(self.agent)

@@ -19,6 +19,7 @@ from sgbench.training.config import (TrainSettings, expert_options, graph_encode
                                      resolve_hyper, standard_budget)
 from sgbench.training.imitation import ImitationWrapper
 from sgbench.training.replay import SceneGraphReplayBuffer
+from sgbench.training.snapshots import SnapshotCallback, check_snapshots, taken
 
 
 def make_env(settings: TrainSettings, hyper: dict, curriculum: Curriculum | None, episode_index: int = 0,
@@ -81,6 +82,7 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print, call
     budget = int(settings.budget if settings.budget is not None else standard_budget(settings.task, settings.agent))
     if budget <= 0:
         raise ValueError(f"budget must be positive, got {budget}")
+    check_snapshots(settings.snapshots, budget, hyper)  # before any folder is made
     run_dir = settings.run_dir()
     made = [d for d in (run_dir, *run_dir.parents) if not d.exists()]  # a run that dies before its first
     run_dir.mkdir(parents=True, exist_ok=True)                         # checkpoint leaves no folder behind
@@ -97,6 +99,14 @@ def run_training(settings: TrainSettings, progress: bool = True, log=print, call
                 except OSError:
                     break
         raise
+
+
+def _missed_snapshots(steps, run_dir, steps_done: int, log) -> None:
+    """Say which of the snapshots ``steps`` a run past them (at ``steps_done``) can no longer take."""
+    missed = [s for s in steps if s not in taken(run_dir, tuple(steps))]
+    if missed:
+        log(f"snapshots at {', '.join(map(str, missed))} steps not taken: {run_dir} had trained {steps_done} steps "
+            f"before they were asked for (a run cannot go back; delete {run_dir} to train again with them)")
 
 
 def _plugins(settings: TrainSettings) -> dict:
@@ -140,6 +150,7 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
         check_same_run(done, meta, f"checkpoint {final}")
         if done.get("steps_done", 0) >= budget:
             log(f"{final} already trained for {done['steps_done']} steps: nothing to do")
+            _missed_snapshots(settings.snapshots, run_dir, int(done["steps_done"]), log)
             return str(final)
 
     curriculum = Curriculum(cur_config, rule=str(hyper["curriculum_rule"]),
@@ -256,12 +267,25 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             self.steps_per_s = (self.num_timesteps - self.n0) / max(dt, 1e-9)
 
     callback = Progress()
+    snapshots = None
+    if settings.snapshots:  # first in the list: a resume checkpoint past a snapshot's step follows it
+        _missed_snapshots([s for s in settings.snapshots if s < steps_done], run_dir, steps_done, log)
+
+        def sidecar(steps: int, episodes: int) -> dict:
+            return dict(meta, budget=steps, steps_done=int(model.num_timesteps), episodes=episodes,
+                        curriculum_state=curriculum.state_dict() if curriculum else None, snapshot_of=budget)
+
+        def save_soon() -> None:  # the next episode end writes a resume checkpoint
+            callback.last_save = -every
+
+        snapshots = SnapshotCallback(run_dir, tuple(s for s in settings.snapshots if s >= steps_done), sidecar,
+                                     episodes=episode_index, after_write=save_soon)
+    callbacks = [c for c in (snapshots, callback, extra_callback) if c is not None]
     try:
         if steps_done < budget:
             try:
                 model.learn(total_timesteps=budget - steps_done, reset_num_timesteps=False,
-                            callback=callback if extra_callback is None else [callback, extra_callback],
-                            progress_bar=False)
+                            callback=callbacks if len(callbacks) > 1 else callback, progress_bar=False)
             except PluginError as exc:
                 callback.bar.close()
                 raise PluginError(f"{exc} (while training {run_dir.name}: step {model.num_timesteps}, episode "
@@ -275,6 +299,11 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             log(f"{steps_done} environment steps done already: distilling only")
         meta_final = dict(meta, steps_done=int(model.num_timesteps), episodes=callback.episodes,
                           curriculum_state=curriculum.state_dict() if curriculum else None, steps_per_s=speed)
+        if snapshots is not None:  # those at the budget: the final weights (no distillation with snapshots)
+            snapshots.episodes = callback.episodes
+            snapshots.finish(model)
+            if snapshots.written:
+                log(f"snapshots at {', '.join(map(str, snapshots.written))} steps this session: {run_dir / 'snapshots'}")
         if int(hyper["distill_steps"]) > 0:
             t0 = time.perf_counter()
             fit = model.distill(
