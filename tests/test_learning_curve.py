@@ -1,0 +1,111 @@
+"""scripts/learning_curve.py: train with snapshots, evaluate each on val, draw SR against steps; resumable."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "learning_curve.py"
+TINY = ["--hyper", "learning_starts=50", "--hyper", "net_arch=[32,32]", "--hyper", "batch_size=32",
+        "--hyper", "buffer_size=5000"]
+
+
+def _load(monkeypatch):
+    spec = importlib.util.spec_from_file_location("learning_curve", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "learning_curve", module)  # its dataclass looks its module up
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture
+def script(monkeypatch):
+    """The script as a module, its sgbench commands run in this process (a subprocess each costs a start)."""
+    from sgbench.cli import main
+
+    module = _load(monkeypatch)
+    calls = []
+
+    def call(command, log):
+        calls.append(command[1])
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with log.open("a") as f, contextlib.redirect_stdout(f), contextlib.redirect_stderr(f):
+            return main(command[1:])
+
+    monkeypatch.setattr(module, "call", call)
+    module.calls = calls
+    return module
+
+
+def test_the_curve_has_a_row_per_encoder_and_snapshot_and_a_rerun_redoes_nothing(script, tmp_path):
+    board = tmp_path / "board"
+    argv = ["--tasks", "two-wall:2", "--budget", "200", "--snapshots", "100,200", "--episodes", "3",
+            "--text-encoder", "hashing", "--out", str(tmp_path / "runs"), "--board", str(board), *TINY]
+    assert script.main(argv) == 0
+    assert script.calls == ["train", "evaluate", "evaluate"] * 2
+    base = board / "v2" / "training" / "sac-cirl-learning-curve-two-wall"
+    frame = pd.read_csv(base.with_suffix(".csv"))
+    assert sorted(zip(frame["encoder"], frame["steps"])) == [("none", 100), ("none", 200), ("scene", 100),
+                                                             ("scene", 200)]
+    assert set(frame["episode_set"]) == {"val"} and set(frame["standard_budget"]) == {12000}
+    assert set(frame["episodes"]) == {2}  # of the 3 val episodes, the 1.0 m start is not scored
+    assert ((0 <= frame["SR_lo"]) & (frame["SR_lo"] <= frame["SR"]) & (frame["SR"] <= frame["SR_hi"])
+            & (frame["SR_hi"] <= 100)).all()
+    assert all(base.with_suffix(s).stat().st_size > 1000 for s in (".png", ".svg"))
+    # the snapshots' records say their steps, on the val split
+    from sgbench.leaderboard import load_records
+
+    records = load_records([tmp_path / "runs" / "two-wall-v2" / "scene"])
+    assert sorted(set(records["budget"])) == [100, 200] and set(records["split"]) == {"val"}
+    # the same command again: every training and snapshot is done, nothing is redone
+    script.calls.clear()
+    before = base.with_suffix(".csv").read_text()
+    assert script.main(argv) == 0
+    assert script.calls == [] and base.with_suffix(".csv").read_text() == before
+
+
+def test_a_rerun_evaluates_the_written_snapshots_and_summary_draws_only_what_finished(script, tmp_path, capsys):
+    board, runs = tmp_path / "board", tmp_path / "runs"
+    argv = ["--tasks", "pole:1", "--encoders", "none", "--budget", "200", "--snapshots", "100,200", "--episodes", "3",
+            "--text-encoder", "hashing", "--out", str(runs), "--board", str(board), *TINY]
+    real = script.call
+
+    def no_evaluation(command, log):  # the training runs, each evaluation "fails"
+        return real(command, log) if command[1] == "train" else 1
+
+    script.call = no_evaluation
+    assert script.main(argv) == 1
+    csv = board / "v1" / "training" / "sac-cirl-learning-curve-pole.csv"
+    assert not csv.exists()  # nothing evaluated: no curve
+    script.call = real
+    script.calls.clear()
+    assert script.main(argv + ["--summary"]) == 0 and script.calls == [] and not csv.exists()
+    assert script.main(argv) == 0
+    assert script.calls == ["evaluate", "evaluate"]  # trained already: its snapshots only
+    frame = pd.read_csv(csv)
+    assert list(frame["steps"]) == [100, 200] and set(frame["episode_set"]) == {"v1 fixed set (no val split)"}
+    assert set(frame["episodes"]) == {3}  # v1: every episode counts
+    assert "no val split" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra, word", [(["--tasks", "pole:3"], "TASK:PROTOCOL"),
+                                         (["--snapshots", "100,900"], "outside 1..200"),
+                                         (["--jobs", "0"], "--jobs")])
+def test_bad_arguments_are_refused_in_one_line(script, tmp_path, capsys, extra, word):
+    out = tmp_path / "runs"
+    assert script.main(["--budget", "200", "--out", str(out), "--board", str(tmp_path / "b"), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0] and not out.exists()
+    assert script.calls == []
+
+
+def test_the_default_snapshots_start_at_the_standard_budget(monkeypatch):
+    module = _load(monkeypatch)
+    assert module.default_snapshots("two-wall", 150_000) == (12_000, 25_000, 50_000, 100_000, 150_000)
+    assert module.default_snapshots("pole", 150_000) == (14_000, 25_000, 50_000, 100_000, 150_000)
+    assert module.default_snapshots("pole", 60_000) == (14_000, 25_000, 50_000, 60_000)
