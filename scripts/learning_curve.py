@@ -15,6 +15,7 @@ snapshots default to the task's standard budget (``baselines/sac-cirl.toml``), t
 (task, encoder, seed) side by side (one core each). Resumable: rerun the same command; an interrupted
 training resumes from its last checkpoint (its snapshots kept), an evaluated snapshot is skipped,
 recorded episodes are kept, and a snapshot already written is evaluated before the training goes on.
+Stopping the script (SIGTERM, Ctrl-C) stops the command it runs; none is left running behind it.
 
 After each step, per task ``<board>/v<P>/training/sac-cirl-learning-curve-<task>.csv`` (one row per
 encoder and snapshot: steps, SR of the scored episodes with its seed- and layout-aware 95% interval,
@@ -26,6 +27,7 @@ set is recorded.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sqlite3
 import subprocess
@@ -167,11 +169,52 @@ def recorded(folder: Path) -> int:
         return 0
 
 
+RUNNING: set = set()
+"""The sgbench commands running now (stopped with this script)."""
+STOPPING = threading.Event()
+"""Set when this script is told to stop: no command starts after it."""
+
+
 def call(command: list[str], log: Path) -> int:
     """Run one sgbench command, its output appended to ``log``; its exit status."""
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("a") as f:
-        return subprocess.call(command, stdout=f, stderr=subprocess.STDOUT)
+        if STOPPING.is_set():
+            return 1
+        proc = subprocess.Popen(command, stdout=f, stderr=subprocess.STDOUT)
+        RUNNING.add(proc)
+        try:
+            return proc.wait()
+        finally:
+            RUNNING.discard(proc)
+            if proc.poll() is None:  # this script is stopping: so does its command
+                proc.terminate()
+                proc.wait()
+
+
+@contextlib.contextmanager
+def stopping_commands():
+    """While inside: SIGTERM and SIGINT stop the running commands too (:func:`_stop`)."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+
+
+def _stop(signum, frame) -> None:
+    """SIGTERM or SIGINT: stop the running commands (each resumes from its last checkpoint when run
+    again), start no other, and exit."""
+    STOPPING.set()
+    for proc in list(RUNNING):
+        proc.terminate()
+    raise SystemExit(128 + signum)
 
 
 def _say(message: str) -> None:
@@ -179,6 +222,8 @@ def _say(message: str) -> None:
 
 
 def _step(what: str, command: list[str], log: Path) -> int:
+    if STOPPING.is_set():
+        return 1
     _say(f"start {what}: {' '.join(command)}")
     t0 = time.time()
     rc = call(command, log)
@@ -310,7 +355,7 @@ def main(argv=None) -> int:
         def one(job: Job) -> int:
             return run_job(curve, job, after_step=lambda: draw(job.task, job.protocol))
 
-        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        with stopping_commands(), ThreadPoolExecutor(max_workers=args.jobs) as pool:
             failed = sum(pool.map(one, todo))
     for task, protocol in tasks:
         draw(task, protocol)
