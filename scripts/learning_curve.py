@@ -1,5 +1,7 @@
-"""The long-budget sac-cirl reference: one training of 150k steps per (task, encoder, seed) with snapshots
-along the way, each snapshot evaluated, drawn as a learning curve (SR against training steps).
+"""The long-budget sac-cirl reference: its learning curve, SR against training steps, on v1 pole and v2 two-wall.
+
+One training of 150k steps per (task, encoder, seed) with snapshots along the way, each snapshot
+evaluated, drawn as SR against training steps.
 
     OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python scripts/learning_curve.py >> runs/learning-curve/log.txt 2>&1
     .venv/bin/python scripts/learning_curve.py --summary        # redraw the curves from what has finished
@@ -83,9 +85,10 @@ class Curve:
     """Where one invocation's runs, records and figures lie, and what of them has finished."""
 
     def __init__(self, out: Path, board: Path, budget: int, snapshots: tuple[int, ...] | None, text_encoder: str,
-                 episodes: int | None, hyper: list[str], sgbench: str):
+                 episodes: int | None, hyper: list[str], sgbench: str, device: str = "cpu"):
         self.out, self.board, self.budget, self.text_encoder = Path(out), Path(board), int(budget), text_encoder
         self.given_snapshots, self.episodes, self.hyper, self.sgbench = snapshots, episodes, list(hyper), sgbench
+        self.device = device
 
     def snapshots(self, task: str) -> tuple[int, ...]:
         return self.given_snapshots or default_snapshots(task, self.budget)
@@ -140,7 +143,7 @@ class Curve:
                    "--builder", BUILDER, "--encoder", job.encoder, "--text-encoder", self.text_encoder,
                    "--seed", str(job.seed), "--budget", str(self.budget),
                    "--snapshots", ",".join(map(str, self.snapshots(job.task))),
-                   "--out", str(self.task_dir(job.task, job.protocol) / "train"), "--quiet"]
+                   "--out", str(self.task_dir(job.task, job.protocol) / "train"), "--device", self.device, "--quiet"]
         for pair in self.hyper:
             command += ["--hyper", pair]
         return command
@@ -296,11 +299,12 @@ def summary(curve: Curve, task: str, protocol: int, encoders: list[str], seeds: 
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--tasks", nargs="+", default=list(DEFAULT_TASKS), metavar="TASK:PROTOCOL",
-                   help="tasks and their protocol (1 or 2; a bare task: 2), default pole:1 two-wall:2")
-    p.add_argument("--encoders", nargs="+", default=["scene", "none"])
-    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+                   help="tasks and their protocol (1 or 2; a bare task: 2)")
+    p.add_argument("--encoders", nargs="+", default=["scene", "none"], help="graph encoders, one line each")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0], help="training seeds")
     p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help="training steps of each run")
     p.add_argument("--snapshots", default=None, metavar="STEPS",
                    help="comma-separated step counts (default: the task's standard budget, then 25k, 50k, 100k, "
@@ -308,30 +312,39 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=Path("runs/learning-curve"), help="runs and records")
     p.add_argument("--board", type=Path, default=Path("leaderboard"),
                    help="the curves go to <board>/v<P>/training/sac-cirl-learning-curve-<task>.{csv,png,svg}")
-    p.add_argument("--jobs", type=int, default=1, help="runs side by side (default 1; one core each)")
+    p.add_argument("--jobs", type=int, default=1, help="runs side by side (one core each)")
     p.add_argument("--summary", action="store_true", help="only redraw the curves from what has finished")
     p.add_argument("--episodes", type=int, default=None,
                    help="episodes a snapshot plays (default: the whole set; fewer only to try the pipeline)")
     p.add_argument("--text-encoder", default=None, help="text encoder (default: sgbench's)")
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
                    help="a [hyper] override of baselines/sac-cirl.toml (not the reference: only to try the pipeline)")
-    p.add_argument("--sgbench", default=str(Path(sys.executable).parent / "sgbench"))
+    p.add_argument("--device", default="cpu", help="where the networks train (sgbench train --device): cpu, cuda")
+    p.add_argument("--sgbench", default=str(Path(sys.executable).parent / "sgbench"), help="the sgbench command")
     args = p.parse_args(argv)
-    from sgbench.text import DEFAULT_TEXT_ENCODER
+    from sgbench.encoders import ENCODERS
+    from sgbench.registry import RegistryError
+    from sgbench.sim.tasks import get_task_spec
+    from sgbench.text import DEFAULT_TEXT_ENCODER, TEXT_ENCODERS
     from sgbench.training.snapshots import check_snapshots, parse_snapshots
 
     try:
         tasks = [parse_task(t) for t in args.tasks]
+        for task, protocol in tasks:
+            get_task_spec(task, protocol)
+        for encoder in args.encoders:
+            ENCODERS.get(encoder)
+        TEXT_ENCODERS.get(args.text_encoder or DEFAULT_TEXT_ENCODER)
         snapshots = parse_snapshots(args.snapshots) or None
         for task, _ in tasks:
             check_snapshots(snapshots or default_snapshots(task, args.budget), args.budget, {})
         if args.jobs < 1:
             raise ValueError(f"--jobs must be at least 1, got {args.jobs}")
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"learning_curve.py: error: {exc}", file=sys.stderr)
+    except (ValueError, FileNotFoundError, RegistryError) as exc:
+        print(f"learning_curve.py: error: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
         return 2
     curve = Curve(args.out, args.board, args.budget, snapshots, args.text_encoder or DEFAULT_TEXT_ENCODER,
-                  args.episodes, args.hyper, args.sgbench)
+                  args.episodes, args.hyper, args.sgbench, args.device)
     jobs = [Job(task, protocol, encoder, seed) for task, protocol in tasks for seed in args.seeds
             for encoder in args.encoders]
     failed = 0

@@ -95,7 +95,9 @@ def test_a_rerun_evaluates_the_written_snapshots_and_summary_draws_only_what_fin
 
 @pytest.mark.parametrize("extra, word", [(["--tasks", "pole:3"], "TASK:PROTOCOL"),
                                          (["--snapshots", "100,900"], "outside 1..200"),
-                                         (["--jobs", "0"], "--jobs")])
+                                         (["--jobs", "0"], "--jobs"),
+                                         (["--tasks", "nowhere:1"], "unknown task 'nowhere'"),
+                                         (["--encoders", "scene", "bogus"], "unknown graph encoder 'bogus'")])
 def test_bad_arguments_are_refused_in_one_line(script, tmp_path, capsys, extra, word):
     out = tmp_path / "runs"
     assert script.main(["--budget", "200", "--out", str(out), "--board", str(tmp_path / "b"), *extra]) == 2
