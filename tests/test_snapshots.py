@@ -1,5 +1,6 @@
-"""Snapshots during training (``sgbench train --snapshots``): evaluable checkpoints at chosen step
-counts that change nothing in the training, kept across a resume, written whole or not at all."""
+"""Snapshots during training (``sgbench train --snapshots``): evaluable checkpoints at chosen step counts
+that change nothing in the training, kept across a resume, written whole or not at all; and a resumed
+run that ends with the weights of an uninterrupted one."""
 
 from __future__ import annotations
 
@@ -111,7 +112,7 @@ def test_a_snapshot_cut_short_leaves_nothing_and_is_written_on_resume(tmp_path, 
     import sgbench.training.checkpoints as checkpoints
     from sgbench.train import read_sidecar, run_training
 
-    settings = _settings(tmp_path, 200, (100,), hyper=dict(TINY, checkpoint_every=50))
+    settings = _settings(tmp_path, 200, (130,), hyper=dict(TINY, checkpoint_every=50))
     real_save = checkpoints.save_checkpoint
 
     def die_after_the_zip(model, path, meta):  # killed between the snapshot's model.zip and its sidecar
@@ -126,8 +127,8 @@ def test_a_snapshot_cut_short_leaves_nothing_and_is_written_on_resume(tmp_path, 
     assert (run / "resume" / "state.pkl").exists()  # an earlier resume checkpoint: the run is resumable
     assert not (run / "snapshots").exists() or list((run / "snapshots").iterdir()) == []
     run_training(settings, progress=False, log=lambda m: None)
-    meta = read_sidecar(run / "snapshots" / "100" / "model.zip")
-    assert meta["budget"] == 100 and [p.name for p in (run / "snapshots").iterdir()] == ["100"]
+    meta = read_sidecar(run / "snapshots" / "130" / "model.zip")
+    assert meta["budget"] == 130 and [p.name for p in (run / "snapshots").iterdir()] == ["130"]
 
 
 def test_snapshots_a_run_has_passed_are_named_not_taken(runs):
@@ -156,3 +157,50 @@ def test_bad_snapshots_are_refused_in_one_line_before_anything_is_written(tmp_pa
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and word in err[0]
     assert not out.exists()
+
+
+def test_an_interrupted_run_ends_with_the_weights_of_an_uninterrupted_one(runs, tmp_path, monkeypatch):
+    """A resume checkpoint is the whole state where it is taken (after the episode's last transition is
+    stored and its update made): the resumed run replays nothing, loses nothing, draws the same numbers."""
+    import sgbench.training.logs as training_logs
+    from sgbench.train import run_training
+
+    plain, plain_path = runs["plain"]
+    settings = _settings(tmp_path, 300)
+    real_plot = training_logs.plot_training
+
+    def crash(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(training_logs, "plot_training", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run_training(settings, progress=False, log=lambda m: None)
+    monkeypatch.setattr(training_logs, "plot_training", real_plot)
+    logs = []
+    path = run_training(settings, progress=False, log=logs.append)
+    assert any("resuming" in m for m in logs)
+    assert _same(_weights(path), _weights(plain_path))
+    assert (settings.run_dir() / "episodes.csv").read_text() == (plain.run_dir() / "episodes.csv").read_text()
+
+
+def test_a_resumed_dagger_run_with_updates_every_4_steps_ends_as_an_uninterrupted_one(tmp_path, monkeypatch):
+    """train_freq 4: the resume checkpoint waits for an episode end that ends a rollout."""
+    import sgbench.training.logs as training_logs
+    from sgbench.train import run_training
+
+    hyper = dict(TINY, distill_steps=40, distill_net_arch=[32, 32])
+    plain = _settings(tmp_path / "plain", 300, agent="dagger", hyper=hyper)
+    interrupted = _settings(tmp_path / "interrupted", 300, agent="dagger", hyper=hyper)
+    plain_path = run_training(plain, progress=False, log=lambda m: None)
+    real_plot = training_logs.plot_training
+
+    def crash(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(training_logs, "plot_training", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run_training(interrupted, progress=False, log=lambda m: None)
+    monkeypatch.setattr(training_logs, "plot_training", real_plot)
+    path = run_training(interrupted, progress=False, log=lambda m: None)
+    assert _same(_weights(path), _weights(plain_path))
+    assert (interrupted.run_dir() / "episodes.csv").read_text() == (plain.run_dir() / "episodes.csv").read_text()

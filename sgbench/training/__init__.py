@@ -24,7 +24,8 @@ The pieces:
 - :func:`run_training` (:mod:`.run`): env stack (the curriculum where ``[train] curriculum`` or
   ``--curriculum`` turns it on), tqdm bar, per-episode CSV, plots, TensorBoard when
   installed, periodic checkpoints (model, replay buffer, curriculum, RNG, counters) and
-  resume: running the same command again continues from the last checkpoint.
+  resume: running the same command again continues from the last checkpoint, to the weights an
+  uninterrupted run ends with.
 
 Output folder (``out_dir/<agent>-<task>-<builder>-<encoder>-<track>[-v2]-seed<S>/``): ``model.zip`` +
 ``model.json`` (the final checkpoint and its sidecar), ``resume/`` (the last periodic

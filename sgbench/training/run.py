@@ -230,13 +230,14 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             self.bar = tqdm(total=budget, initial=steps_done, unit="step", disable=not progress, dynamic_ncols=True,
                             mininterval=0.5,
                             desc=f"{settings.agent} {identity['task']} seed {settings.seed}")
-            self.last_save = steps_done
+            self.last_save, self.save_due, self.episode_ended = steps_done, False, False
             self.episodes = episode_index
             self.recent: list[bool] = []
             self.t0, self.n0 = time.perf_counter(), steps_done
 
         def _on_step(self) -> bool:
             self.bar.update(self.training_env.num_envs)
+            self.episode_ended = bool(any(self.locals["dones"]))
             for info, done in zip(self.locals["infos"], self.locals["dones"]):
                 if not done or "episode_index" not in info:
                     continue
@@ -256,10 +257,20 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
                 if curriculum is not None:
                     self.logger.record("curriculum/R", curriculum.distance)
                     self.logger.record("curriculum/phi", curriculum.heading_error)
-                if self.num_timesteps - self.last_save >= every:  # at an episode end: resume replays no half-episode
-                    save_resume(self.model, self.episodes)
-                    self.last_save = self.num_timesteps
+                if self.num_timesteps - self.last_save >= 2 * every:  # no episode end came at a rollout's end:
+                    save_resume(self.model, self.episodes)            # here, without this step's update
+                    self.last_save, self.save_due = self.num_timesteps, False
+                elif self.num_timesteps - self.last_save >= every:
+                    self.save_due = True
             return True
+
+        def _on_rollout_start(self) -> None:
+            # at an episode end that ends a rollout, after its last transition is stored and its update made:
+            # a resumed run goes on from the very state (weights, buffer, random streams) of the uninterrupted
+            # one, and replays no half-episode (train_freq > 1: the first episode end at a rollout's end)
+            if self.save_due and self.episode_ended:
+                save_resume(self.model, self.episodes)
+                self.last_save, self.save_due = self.num_timesteps, False
 
         def _on_training_end(self) -> None:
             self.bar.close()
@@ -275,8 +286,8 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
             return dict(meta, budget=steps, steps_done=int(model.num_timesteps), episodes=episodes,
                         curriculum_state=curriculum.state_dict() if curriculum else None, snapshot_of=budget)
 
-        def save_soon() -> None:  # the next episode end writes a resume checkpoint
-            callback.last_save = -every
+        def save_soon() -> None:  # the next episode end (at a rollout's end) writes a resume checkpoint
+            callback.save_due = True
 
         snapshots = SnapshotCallback(run_dir, tuple(s for s in settings.snapshots if s >= steps_done), sidecar,
                                      episodes=episode_index, after_write=save_soon)

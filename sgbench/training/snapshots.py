@@ -9,8 +9,9 @@ the snapshot at the run's budget is the final ``model.zip``. Taking snapshots ch
 the training (no random draw, no update; tested bit for bit).
 
 A snapshot's folder appears whole or not at all (:func:`sgbench.files.write_folder_atomic`); one
-already written is kept when the run resumes (from ``resume/``, as without snapshots), and the
-next episode end after a snapshot writes a resume checkpoint, so an interruption after a snapshot
+already written is kept when the run resumes (from ``resume/``, as without snapshots; a resumed run
+goes on exactly as an uninterrupted one, so its later snapshots are the same too), and the next
+episode end after a snapshot writes a resume checkpoint, so an interruption after a snapshot
 resumes past it. A snapshot at a step the run had passed before it was asked for is not taken
 (the run cannot go back): the caller is told which.
 """
