@@ -3,7 +3,7 @@
 One training of 150k steps per (task, encoder, seed) with snapshots along the way, each snapshot
 evaluated, drawn as SR against training steps.
 
-    OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python scripts/learning_curve.py >> runs/learning-curve/log.txt 2>&1
+    mkdir -p runs/learning-curve && OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python scripts/learning_curve.py >> runs/learning-curve/log.txt 2>&1
     .venv/bin/python scripts/learning_curve.py --summary        # redraw the curves from what has finished
     .venv/bin/python scripts/learning_curve.py --tasks two-wall:2 --encoders scene --jobs 2
 
