@@ -24,10 +24,12 @@ The pieces:
 - :func:`run_training` (:mod:`.run`): env stack (the curriculum where ``[train] curriculum`` or
   ``--curriculum`` turns it on), tqdm bar, per-episode CSV, plots, TensorBoard when
   installed, periodic checkpoints (model, replay buffer, curriculum, RNG, counters) and
-  resume: running the same command again continues from the last checkpoint.
+  resume: running the same command again continues from the last checkpoint, to the weights an
+  uninterrupted run ends with.
 
 Output folder (``out_dir/<agent>-<task>-<builder>-<encoder>-<track>[-v2]-seed<S>/``): ``model.zip`` +
 ``model.json`` (the final checkpoint and its sidecar), ``resume/`` (the last periodic
 checkpoint), ``episodes.csv``, ``curriculum.png``, ``success.png``, ``sb3/`` (SB3's
-progress CSV, and TensorBoard events when tensorboard is installed).
+progress CSV, and TensorBoard events when tensorboard is installed), and with ``--snapshots``
+``snapshots/<steps>/`` (:mod:`.snapshots`: the policy at those step counts, each evaluable).
 """
