@@ -13,7 +13,8 @@ checkpoint, which is that training), then plays the val episodes. One run at a t
 0 of every variant before any seed 1); ``--jobs 2`` runs two side by side (one core each). Resumable: rerun the same command; a finished (variant, seed)
 is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
 
-After each run, ``<out>/summary.md`` and ``summary.csv``: per variant, val SR with its seed-aware 95%
+After each run, ``<out>/summary.md`` and ``summary.csv`` (``--publish``: also
+``leaderboard/v2/sac-cirl-ablation.{md,csv}``, the committed table): per variant, val SR with its seed-aware 95%
 interval (:func:`sgbench.stats.seed_aware`), the curriculum level each seed reached, and the
 collision share of the policy's own episodes at level 2 (1.0 m, 60 degrees) from the training log.
 """
@@ -53,6 +54,9 @@ SOURCES = {
     "stop-zone": "ours (a deviation): forward speed 0 for every a0 <= 0",
 }
 TASK, BUILDER, ENCODER, PROTOCOL, SPLIT = "two-wall", "ground-truth", "scene", 2, "val"
+ROOT = Path(__file__).resolve().parents[1]
+PUBLISHED = ROOT / "leaderboard" / "v2" / "sac-cirl-ablation"
+"""The committed ablation table (``.md`` and ``.csv``)."""
 
 
 def val_episodes() -> int:
@@ -165,6 +169,8 @@ def main(argv=None) -> int:
                    help=f"variants to run (default all): {', '.join(VARIANTS)}")
     p.add_argument("--jobs", type=int, default=1, help="runs side by side (default 1; one core each)")
     p.add_argument("--summary", action="store_true", help="only write the summary of what has finished")
+    p.add_argument("--publish", action="store_true",
+                   help=f"also write the summary to {PUBLISHED.relative_to(ROOT)}.md and .csv (the committed table)")
     p.add_argument("--sgbench", default=str(Path(sys.executable).parent / "sgbench"))
     args = p.parse_args(argv)
     unknown = [v for v in args.options if v not in VARIANTS]
@@ -194,6 +200,10 @@ def main(argv=None) -> int:
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             failed = sum(rc != 0 for rc in pool.map(one, todo))
     summary(args.out, args.seeds, args.options, full)
+    if args.publish:
+        for ext in ("md", "csv"):
+            PUBLISHED.with_suffix(f".{ext}").write_text((args.out / f"summary.{ext}").read_text())
+        print(f"wrote {PUBLISHED.relative_to(ROOT)}.md and .csv")
     print((args.out / "summary.md").read_text())
     return 1 if failed else 0
 
