@@ -58,7 +58,7 @@ def rows_env(sgbench):
         if r["track"] == "state":
             rows.append(("`bench env --protocol 2`", "a reset onto a new two-wall layout",
                          _cell(r["reset_ms"], "ms"), _cell(r["reset_cached_ms"], "ms") + " (same layout again)",
-                         f"{r['reset_cached_ms'] / r['reset_ms']:.2f}"))
+                         f"{r['reset_ms'] / r['reset_cached_ms']:.1f}"))
     return rows
 
 
