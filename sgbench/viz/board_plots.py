@@ -150,6 +150,20 @@ def _pyplot():
     return plt
 
 
+
+def style_success_axes(ax, xlabel: str, title: str) -> None:
+    """A success-rate figure's axes as every board figure has them: SR in % (0-100, ticks every 20)
+    with the seed-aware band's label, ``xlabel``, a light horizontal grid, no top or right spine,
+    ``title``."""
+    ax.set_ylim(-2, 102)
+    ax.set_yticks(range(0, 101, 20))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("success rate (%), seed-aware 95% band")
+    ax.grid(True, axis="y", alpha=0.25)
+    for side in ("top", "right"):
+        ax.spines[side].set_visible(False)
+    ax.set_title(title, fontsize=10, pad=14)
+
 def _save(fig, path: Path, **kwargs) -> list[Path]:
     """``path`` (.png, at :data:`DPI`) and its ``.svg`` sibling, each written atomically."""
     import matplotlib
@@ -218,14 +232,7 @@ def draw_board(table: pd.DataFrame, records: pd.DataFrame, title: str, protocol:
     ax.set_xticks(distances)
     ax.set_xticklabels([f"{d:g}" for d in distances])
     ax.set_xlim(left, right)
-    ax.set_ylim(-2, 102)
-    ax.set_yticks(range(0, 101, 20))
-    ax.set_xlabel("start distance R from the target (m)")
-    ax.set_ylabel("success rate (%), seed-aware 95% band")
-    ax.grid(True, axis="y", alpha=0.25)
-    for side in ("top", "right"):
-        ax.spines[side].set_visible(False)
-    ax.set_title(title, fontsize=10, pad=14)
+    style_success_axes(ax, "start distance R from the target (m)", title)
     shown = {r["config_hash"] for r in oracle[:1]} | ({floor["config_hash"]} if floor is not None else set())
     others = sum(1 for r in rows if _is_reference(r) and r["config_hash"] not in shown)
     note = f"\n{others} other graph-free reference row(s): in the table" if others else ""

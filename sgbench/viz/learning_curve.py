@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from sgbench.viz.board_plots import (ENCODER_ORDER, HEIGHT_IN, WIDTH_IN, _order, _pyplot, _save, agent_marker,
-                                     builder_style, encoder_colour)
+                                     builder_style, encoder_colour, style_success_axes)
 
 COLUMNS = ("agent", "builder", "encoder", "steps", "seeds", "episodes", "SR", "SR_lo", "SR_hi", "per_seed", "basis")
 """:func:`curve_table`'s columns: ``steps`` (environment steps of training), ``episodes`` (scored
@@ -77,14 +77,7 @@ def plot_learning_curve(table: pd.DataFrame, title: str, path: str | Path, stand
         ax.set_xticklabels([_steps_label(s) for s in ticks], fontsize=8)
         span = max(ticks[-1] - ticks[0], ticks[-1] * 0.1, 1)
         ax.set_xlim(max(0, ticks[0] - 0.04 * span), ticks[-1] + 0.04 * span)
-    ax.set_ylim(-2, 102)
-    ax.set_yticks(range(0, 101, 20))
-    ax.set_xlabel("training steps (environment steps)")
-    ax.set_ylabel("success rate (%), seed-aware 95% band")
-    ax.grid(True, axis="y", alpha=0.25)
-    for side in ("top", "right"):
-        ax.spines[side].set_visible(False)
-    ax.set_title(title, fontsize=10, pad=14)
+    style_success_axes(ax, "training steps (environment steps)", title)
     if len(table) or standard_budget is not None:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7.5, frameon=False,
                   title="agent / builder / encoder" + (f"\n{note}" if note else ""), title_fontsize=7.5,
