@@ -14,7 +14,9 @@ checkpoint, which is that training), then plays the val episodes. One run at a t
 is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
 
 After each run, ``<out>/summary.md`` and ``summary.csv`` (``--publish``: also
-``leaderboard/v2/sac-cirl-ablation.{md,csv}``, the committed table): per variant, val SR with its seed-aware 95%
+``leaderboard/v2/sac-cirl-ablation.{md,csv}``, the committed table, and the runs' records and
+training logs in ``leaderboard/v2/sac-cirl-ablation-runs/``; ``--out`` that folder with ``--summary``
+compiles the table again from a clone): per variant, val SR with its seed-aware 95%
 interval (:func:`sgbench.stats.seed_aware`), the curriculum level each seed reached, and the
 collision share of the policy's own episodes at level 2 (1.0 m, 60 degrees) from the training log.
 """
@@ -57,6 +59,9 @@ TASK, BUILDER, ENCODER, PROTOCOL, SPLIT = "two-wall", "ground-truth", "scene", 2
 ROOT = Path(__file__).resolve().parents[1]
 PUBLISHED = ROOT / "leaderboard" / "v2" / "sac-cirl-ablation"
 """The committed ablation table (``.md`` and ``.csv``)."""
+PUBLISHED_RUNS = ROOT / "leaderboard" / "v2" / "sac-cirl-ablation-runs"
+"""The committed records and training logs of the table's runs (``--out`` it with ``--summary`` to
+compile the table again from a clone)."""
 
 
 def val_episodes() -> int:
@@ -65,11 +70,23 @@ def val_episodes() -> int:
     return len(load_episode_set(TASK, protocol=PROTOCOL, split=SPLIT).episodes)
 
 
+def records_db(folder: Path) -> Path | None:
+    """``folder``'s records: ``records.sqlite`` (a run's own) or ``records.sqlite.gz`` (the committed copy)."""
+    for name in ("records.sqlite", "records.sqlite.gz"):
+        if (folder / name).exists():
+            return folder / name
+    return None
+
+
 def recorded(folder: Path) -> int:
-    """Val episodes recorded in ``folder/records.sqlite`` (0 if none)."""
-    db = folder / "records.sqlite"
-    if not db.exists():
+    """Val episodes recorded in ``folder``'s records (0 if none)."""
+    db = records_db(folder)
+    if db is None:
         return 0
+    if db.suffix == ".gz":
+        from sgbench.leaderboard import load_records
+
+        return int((load_records([db])["split"] == SPLIT).sum())
     try:
         with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as conn:
             return int(conn.execute("SELECT COUNT(*) FROM episodes JOIN runs USING (run_id) WHERE split = ?",
@@ -96,7 +113,11 @@ def run_one(sgbench: str, out: Path, variant: str, seed: int) -> int:
 
 
 def training_log(folder: Path) -> Path | None:
-    """The run folder (``episodes.csv``, ``model.json``) of the checkpoint ``folder``'s records name."""
+    """The training run's log folder (``episodes.csv``, ``model.json``) of ``folder``: its committed copy
+    (``folder/training/``), else the run folder of the checkpoint its records name (as recorded, or
+    under ``folder/checkpoints/``)."""
+    if (folder / "training" / "episodes.csv").exists():
+        return folder / "training"
     db = folder / "records.sqlite"
     if not db.exists():
         return None
@@ -104,8 +125,40 @@ def training_log(folder: Path) -> Path | None:
         row = conn.execute("SELECT checkpoint FROM runs WHERE checkpoint IS NOT NULL LIMIT 1").fetchone()
     if not row:
         return None
-    run = Path(row[0]).parent
-    return run if (run / "episodes.csv").exists() else None
+    for run in (Path(row[0]).parent, folder / "checkpoints" / Path(row[0]).parent.name):
+        if (run / "episodes.csv").exists():
+            return run
+    return None
+
+
+def publish_runs(out: Path, seeds: list[int], variants: list[str], full: int) -> int:
+    """Copy every finished (variant, seed)'s records (gzip) and training log (``episodes.csv``,
+    ``model.json``) to :data:`PUBLISHED_RUNS`, from which ``--out`` of that folder with ``--summary``
+    compiles the committed table again; returns how many were copied."""
+    import gzip
+    import shutil
+    import tempfile
+
+    copied = 0
+    for variant in variants:
+        for seed in seeds:
+            folder = out / variant / f"seed{seed}"
+            run = training_log(folder)
+            if recorded(folder) < full or run is None or not (folder / "records.sqlite").exists():
+                continue
+            target = PUBLISHED_RUNS / variant / f"seed{seed}"
+            (target / "training").mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory() as tmp:  # SQLite's backup: the write-ahead log's rows too
+                flat = Path(tmp) / "records.sqlite"
+                with sqlite3.connect(f"file:{folder / 'records.sqlite'}?mode=ro", uri=True) as src, \
+                        sqlite3.connect(flat) as dst:
+                    src.backup(dst)
+                with flat.open("rb") as src, gzip.GzipFile(target / "records.sqlite.gz", "wb", mtime=0) as dst:
+                    shutil.copyfileobj(src, dst)
+            for name in ("episodes.csv", "model.json"):
+                shutil.copyfile(run / name, target / "training" / name)
+            copied += 1
+    return copied
 
 
 def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.DataFrame:
@@ -120,7 +173,7 @@ def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.D
         row = dict(variant=variant, overrides=" ".join(VARIANTS[variant]) or "-", source=SOURCES[variant],
                    seeds_done=len(done))
         if done:
-            records = load_records([out / variant / f"seed{s}" / "records.sqlite" for s in done])
+            records = load_records([records_db(out / variant / f"seed{s}") for s in done])
             records = scored_records(records[records["split"] == SPLIT], "2", TASK)  # the board's scored episodes
             stats = seed_aware(records)
             row.update(val_SR=100 * stats.SR, val_SR_lo=100 * stats.SR_lo, val_SR_hi=100 * stats.SR_hi,
@@ -170,7 +223,8 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="runs side by side (default 1; one core each)")
     p.add_argument("--summary", action="store_true", help="only write the summary of what has finished")
     p.add_argument("--publish", action="store_true",
-                   help=f"also write the summary to {PUBLISHED.relative_to(ROOT)}.md and .csv (the committed table)")
+                   help=f"also write the summary to {PUBLISHED.relative_to(ROOT)}.md and .csv (the committed table) and "
+                        f"the finished runs' records and training logs to {PUBLISHED_RUNS.relative_to(ROOT)}/")
     p.add_argument("--sgbench", default=str(Path(sys.executable).parent / "sgbench"))
     args = p.parse_args(argv)
     unknown = [v for v in args.options if v not in VARIANTS]
@@ -201,6 +255,8 @@ def main(argv=None) -> int:
             failed = sum(rc != 0 for rc in pool.map(one, todo))
     summary(args.out, args.seeds, args.options, full)
     if args.publish:
+        print(f"copied {publish_runs(args.out, args.seeds, args.options, full)} runs' records and training logs "
+              f"to {PUBLISHED_RUNS.relative_to(ROOT)}/")
         for ext in ("md", "csv"):
             PUBLISHED.with_suffix(f".{ext}").write_text((args.out / f"summary.{ext}").read_text())
         print(f"wrote {PUBLISHED.relative_to(ROOT)}.md and .csv")

@@ -1,0 +1,24 @@
+"""The committed sac-cirl ablation table compiles again, from a clone, out of its committed runs."""
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("ablate_sac_cirl", ROOT / "scripts" / "ablate_sac_cirl.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_committed_ablation_table_is_its_committed_runs_summary(tmp_path, capsys):
+    script = _script()
+    out = tmp_path / "ablation"
+    shutil.copytree(script.PUBLISHED_RUNS, out)  # --summary writes beside the runs: not into the clone
+    assert script.main(["--out", str(out), "--summary"]) == 0
+    assert (out / "summary.csv").read_text() == script.PUBLISHED.with_suffix(".csv").read_text()
+    assert (out / "summary.md").read_text() == script.PUBLISHED.with_suffix(".md").read_text()
+    assert "| baseline |" in capsys.readouterr().out
