@@ -573,13 +573,12 @@ def _cmd_evaluate(args) -> int:
 def _print_summary(frame, out: Path) -> None:
     """One run's summary per seed, of the episodes its board counts (protocol v2: the scored ones)."""
     from sgbench.evaluate import summarize
-    from sgbench.protocol import SCORING_MARGIN, is_scored, success_distance_of
+    from sgbench.protocol import SCORING_MARGIN, scored_episodes
 
     first = frame.iloc[0]
     split = first.get("split")
-    counted, what = frame, ""
+    counted, what = scored_episodes(frame), ""
     if str(first.get("protocol_version")) == "2":
-        counted = frame[is_scored(frame["start_distance"], success_distance_of(first["task"]))]
         what = f"; SR of the {len(counted)} scored episodes (starts beyond the success distance + {SCORING_MARGIN:g} m), as the board"
         if counted.empty:
             print(f"\n{first['task']}: none of the {len(frame)} episodes recorded in {out / 'records.sqlite'} is scored "

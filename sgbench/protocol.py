@@ -75,6 +75,20 @@ def success_distance_of(task: str, protocol: str | int = PROTOCOL_V2) -> float:
         return float(EpisodeSpec().success_distance)
 
 
+def scored_episodes(frame):
+    """The records of ``frame`` (a DataFrame of episode records, any protocols and tasks) that count,
+    as the boards count them: on protocol v2 the episodes whose start lies beyond the task's success
+    distance plus :data:`SCORING_MARGIN` (m); every episode on v1."""
+    if "start_distance" not in frame:
+        return frame
+    keep = np.ones(len(frame), dtype=bool)
+    v2 = (frame["protocol_version"].astype(str) == str(PROTOCOL_V2)).to_numpy()
+    for task in frame.loc[v2, "task"].unique():
+        rows = v2 & (frame["task"] == task).to_numpy()
+        keep[rows] = is_scored(frame.loc[rows, "start_distance"], success_distance_of(str(task)))
+    return frame[keep]
+
+
 MIN_EPISODES = 300
 GENERATOR_SEEDS = {"pole": 20250301, "two-wall": 20250302, "random-chairs": 20250303}
 """The recorded seeds the shipped episode sets were generated from."""

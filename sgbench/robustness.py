@@ -116,6 +116,7 @@ def robustness(base, levels=DEFAULT_LEVELS, noise: str = "per-layout", progress:
     the board). Every level's
     configuration is checked before anything is written or trained."""
     from sgbench.evaluate import check_config, evaluate
+    from sgbench.protocol import scored_episodes
 
     configs = level_configs(base, levels, noise)
     for config in configs:
@@ -124,7 +125,7 @@ def robustness(base, levels=DEFAULT_LEVELS, noise: str = "per-layout", progress:
     for i, (level, config) in enumerate(zip(levels, configs)):
         log(f"robustness: level {level:g} ({i + 1} of {len(configs)}), {config.builder} "
             f"{json.dumps(config.builder_options, sort_keys=True)}")
-        frame = _scored(evaluate(config, progress=progress, log=log))  # the episodes the board counts
+        frame = scored_episodes(evaluate(config, progress=progress, log=log))  # the episodes the board counts
         row = dict(level=float(level), episodes=len(frame), seeds=int(frame["seed"].nunique()),
                    SR=float(frame["success"].mean()))
         row.update({c: _mean(frame, c) for c in GRAPH_QUALITY_COLUMNS})
@@ -204,22 +205,6 @@ def _stats(frame: pd.DataFrame, config_hash: str, split: str, cache: dict):
     return cache[config_hash, split]
 
 
-def _scored(frame: pd.DataFrame) -> pd.DataFrame:
-    """The records that count, as on the ordinary board (:func:`sgbench.leaderboard.scored_records`):
-    on protocol v2 the episodes whose start lies beyond the task's success distance plus
-    :data:`sgbench.protocol.SCORING_MARGIN` (m); every episode on v1."""
-    from sgbench.protocol import is_scored, success_distance_of
-
-    if "start_distance" not in frame:
-        return frame
-    keep = np.ones(len(frame), dtype=bool)
-    v2 = (frame["protocol_version"].astype(str) == "2").to_numpy()
-    for task in frame.loc[v2, "task"].unique():
-        rows = v2 & (frame["task"] == task).to_numpy()
-        keep[rows] = is_scored(frame.loc[rows, "start_distance"], success_distance_of(str(task)))
-    return frame[keep]
-
-
 def robustness_curves(frame: pd.DataFrame) -> pd.DataFrame:
     """The points of every curve in ``frame`` (records as :func:`sgbench.leaderboard.load_records`
     gives them): one row per (curve, level) with ``curve`` (a number), the curve's labels,
@@ -228,9 +213,11 @@ def robustness_curves(frame: pd.DataFrame) -> pd.DataFrame:
     ``time_out`` (shares of the level's episodes), and the ``none``
     reference's ``none_SR``/``none_lo``/``none_hi``/``none_config`` (NaN/"" where none). Empty
     where no configuration has records at two levels or more."""
+    from sgbench.protocol import scored_episodes
+
     if frame.empty or "builder_options" not in frame:
         return pd.DataFrame()
-    frame = _scored(frame)
+    frame = scored_episodes(frame)  # as the ordinary board counts them
     runs = _runs(frame)
     swept = runs[runs["level"].notna()]
     refs = runs[runs["encoder"].map(lambda e: str(e).split(" (")[0]) == "none"]
