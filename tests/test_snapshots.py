@@ -31,6 +31,23 @@ def _same(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
+def _die_at_the_first_resume_checkpoint(settings, monkeypatch) -> None:
+    """Train ``settings`` until its first resume checkpoint is written (the training's plots follow it),
+    then "die" there (a KeyboardInterrupt); the run is left to resume."""
+    import sgbench.training.logs as training_logs
+    from sgbench.train import run_training
+
+    real_plot = training_logs.plot_training
+
+    def crash(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(training_logs, "plot_training", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run_training(settings, progress=False, log=lambda m: None)
+    monkeypatch.setattr(training_logs, "plot_training", real_plot)
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """The same 300-step training without and with snapshots at 100, 200 and 300 steps."""
@@ -81,19 +98,10 @@ def test_sgbench_evaluate_plays_a_snapshot_as_a_training_of_its_steps(runs, tmp_
 
 
 def test_an_interrupted_run_keeps_its_snapshots_and_writes_the_later_ones(tmp_path, monkeypatch):
-    import sgbench.training.logs as training_logs
     from sgbench.train import read_sidecar, run_training
 
     settings = _settings(tmp_path, 320, (100, 300))
-    real_plot = training_logs.plot_training
-
-    def crash(*args, **kwargs):  # the first resume checkpoint is written, then the run "dies"
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(training_logs, "plot_training", crash)
-    with pytest.raises(KeyboardInterrupt):
-        run_training(settings, progress=False, log=lambda m: None)
-    monkeypatch.setattr(training_logs, "plot_training", real_plot)
+    _die_at_the_first_resume_checkpoint(settings, monkeypatch)
     run = settings.run_dir()
     first = run / "snapshots" / "100" / "model.zip"
     assert first.exists() and not (run / "snapshots" / "300").exists() and not (run / "model.zip").exists()
@@ -162,20 +170,11 @@ def test_bad_snapshots_are_refused_in_one_line_before_anything_is_written(tmp_pa
 def test_an_interrupted_run_ends_with_the_weights_of_an_uninterrupted_one(runs, tmp_path, monkeypatch):
     """A resume checkpoint is the whole state where it is taken (after the episode's last transition is
     stored and its update made): the resumed run replays nothing, loses nothing, draws the same numbers."""
-    import sgbench.training.logs as training_logs
     from sgbench.train import run_training
 
     plain, plain_path = runs["plain"]
     settings = _settings(tmp_path, 300)
-    real_plot = training_logs.plot_training
-
-    def crash(*args, **kwargs):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(training_logs, "plot_training", crash)
-    with pytest.raises(KeyboardInterrupt):
-        run_training(settings, progress=False, log=lambda m: None)
-    monkeypatch.setattr(training_logs, "plot_training", real_plot)
+    _die_at_the_first_resume_checkpoint(settings, monkeypatch)
     logs = []
     path = run_training(settings, progress=False, log=logs.append)
     assert any("resuming" in m for m in logs)
@@ -185,22 +184,13 @@ def test_an_interrupted_run_ends_with_the_weights_of_an_uninterrupted_one(runs, 
 
 def test_a_resumed_dagger_run_with_updates_every_4_steps_ends_as_an_uninterrupted_one(tmp_path, monkeypatch):
     """train_freq 4: the resume checkpoint waits for an episode end that ends a rollout."""
-    import sgbench.training.logs as training_logs
     from sgbench.train import run_training
 
     hyper = dict(TINY, distill_steps=40, distill_net_arch=[32, 32])
     plain = _settings(tmp_path / "plain", 300, agent="dagger", hyper=hyper)
     interrupted = _settings(tmp_path / "interrupted", 300, agent="dagger", hyper=hyper)
     plain_path = run_training(plain, progress=False, log=lambda m: None)
-    real_plot = training_logs.plot_training
-
-    def crash(*args, **kwargs):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(training_logs, "plot_training", crash)
-    with pytest.raises(KeyboardInterrupt):
-        run_training(interrupted, progress=False, log=lambda m: None)
-    monkeypatch.setattr(training_logs, "plot_training", real_plot)
+    _die_at_the_first_resume_checkpoint(interrupted, monkeypatch)
     path = run_training(interrupted, progress=False, log=lambda m: None)
     assert _same(_weights(path), _weights(plain_path))
     assert (interrupted.run_dir() / "episodes.csv").read_text() == (plain.run_dir() / "episodes.csv").read_text()
