@@ -282,15 +282,15 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
     if settings.snapshots:  # first in the list: a resume checkpoint past a snapshot's step follows it
         _missed_snapshots([s for s in settings.snapshots if s < steps_done], run_dir, steps_done, log)
 
-        def sidecar(steps: int, episodes: int) -> dict:
-            return dict(meta, budget=steps, steps_done=int(model.num_timesteps), episodes=episodes,
+        def sidecar(steps: int) -> dict:  # the episodes finished so far: the progress callback counts them
+            return dict(meta, budget=steps, steps_done=int(model.num_timesteps), episodes=callback.episodes,
                         curriculum_state=curriculum.state_dict() if curriculum else None, snapshot_of=budget)
 
         def save_soon() -> None:  # the next episode end (at a rollout's end) writes a resume checkpoint
             callback.save_due = True
 
         snapshots = SnapshotCallback(run_dir, tuple(s for s in settings.snapshots if s >= steps_done), sidecar,
-                                     episodes=episode_index, after_write=save_soon)
+                                     after_write=save_soon)
     callbacks = [c for c in (snapshots, callback, extra_callback) if c is not None]
     try:
         if steps_done < budget:
@@ -311,7 +311,6 @@ def _run_training(settings: TrainSettings, progress, log, hyper, cur_config, bud
         meta_final = dict(meta, steps_done=int(model.num_timesteps), episodes=callback.episodes,
                           curriculum_state=curriculum.state_dict() if curriculum else None, steps_per_s=speed)
         if snapshots is not None:  # those at the budget: the final weights (no distillation with snapshots)
-            snapshots.episodes = callback.episodes
             snapshots.finish(model)
             if snapshots.written:
                 log(f"snapshots at {', '.join(map(str, snapshots.written))} steps this session: {run_dir / 'snapshots'}")

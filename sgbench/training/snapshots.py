@@ -80,24 +80,20 @@ class SnapshotCallback(BaseCallback):
 
     A snapshot is taken where the next rollout starts (after the gradient update of its last step:
     what a run of that budget would hold); one at the run's budget is left to the end of training
-    (:meth:`finish`), where no rollout follows. ``sidecar(steps, episodes)`` gives its sidecar;
-    ``episodes``: the episodes finished when the run (re)started; ``after_write``: called after each
-    snapshot (the run's resume checkpoint follows at the next episode end)."""
+    (:meth:`finish`), where no rollout follows. ``sidecar(steps)`` gives its sidecar (the run's own
+    count of finished episodes with it); ``after_write``: called after each snapshot (the run's resume
+    checkpoint follows at the next episode end)."""
 
-    def __init__(self, run_dir: Path, steps: tuple[int, ...], sidecar: Callable[[int, int], dict], episodes: int = 0,
+    def __init__(self, run_dir: Path, steps: tuple[int, ...], sidecar: Callable[[int], dict],
                  after_write: Callable[[], None] | None = None):
         super().__init__()
         self.run_dir = Path(run_dir)
         self.pending = [s for s in sorted(steps) if not snapshot_path(run_dir, s).exists()]
         self.sidecar = sidecar
-        self.episodes = int(episodes)
         self.after_write = after_write
         self.written: list[int] = []
 
     def _on_step(self) -> bool:
-        for info, done in zip(self.locals["infos"], self.locals["dones"]):
-            if done and "episode_index" in info:
-                self.episodes = int(info["episode_index"]) + 1
         return True
 
     def _on_rollout_start(self) -> None:
@@ -107,7 +103,7 @@ class SnapshotCallback(BaseCallback):
         """Write every pending snapshot the model's step count has reached."""
         while self.pending and model.num_timesteps >= self.pending[0]:
             steps = self.pending.pop(0)
-            write_snapshot(model, self.run_dir, steps, self.sidecar(steps, self.episodes))
+            write_snapshot(model, self.run_dir, steps, self.sidecar(steps))
             self.written.append(steps)
             if self.after_write is not None:
                 self.after_write()
