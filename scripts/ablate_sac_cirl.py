@@ -87,12 +87,9 @@ def recorded(folder: Path) -> int:
         from sgbench.leaderboard import load_records
 
         return int((load_records([db])["split"] == SPLIT).sum())
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as conn:
-            return int(conn.execute("SELECT COUNT(*) FROM episodes JOIN runs USING (run_id) WHERE split = ?",
-                                    (SPLIT,)).fetchone()[0])
-    except sqlite3.Error:
-        return 0
+    from sgbench.records import recorded_episodes
+
+    return recorded_episodes(db, SPLIT)
 
 
 def run_one(sgbench: str, out: Path, variant: str, seed: int) -> int:

@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import sqlite3
 import subprocess
 import sys
 import threading
@@ -162,14 +161,9 @@ class Curve:
 
 def recorded(folder: Path) -> int:
     """Episodes recorded in ``folder/records.sqlite`` (0 if none)."""
-    db = folder / "records.sqlite"
-    if not db.exists():
-        return 0
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as conn:
-            return int(conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0])
-    except sqlite3.Error:
-        return 0
+    from sgbench.records import recorded_episodes
+
+    return recorded_episodes(folder / "records.sqlite")
 
 
 RUNNING: set = set()

@@ -185,6 +185,22 @@ class EpisodeRecord:
     graph_miou: float | None = None
 
 
+def recorded_episodes(db: str | Path, split: str | None = None) -> int:
+    """Episodes in the records database ``db`` (those of ``split`` only, if given), read-only; 0 where
+    there is no database or it cannot be read (a run not started, a file cut short)."""
+    db = Path(db)
+    if not db.exists():
+        return 0
+    query, args = "SELECT COUNT(*) FROM episodes", ()
+    if split is not None:
+        query, args = "SELECT COUNT(*) FROM episodes JOIN runs USING (run_id) WHERE split = ?", (split,)
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as conn:
+            return int(conn.execute(query, args).fetchone()[0])
+    except sqlite3.Error:
+        return 0
+
+
 def _plugin_change(old: dict | None, new: dict) -> str | None:
     """How the plugins a run's records were made with differ from ``new``, in words; None if not."""
     if old is None:
