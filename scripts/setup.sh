@@ -64,20 +64,21 @@ pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
 if [ ! -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
   "${pip[@]}" install uv >/dev/null 2>&1 || say "uv is not available from the package index: installing with pip"
 fi
-install() {  # install ARGS...: uv where it works (same find-links as pip), pip otherwise
-  if [ -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
-    local links=()
-    if [ -n "${PIP_FIND_LINKS:-}" ]; then links=(--find-links "$PIP_FIND_LINKS"); fi
-    "$venv/bin/uv" pip install -q --compile-bytecode --python "$venv/bin/python" "${links[@]}" "$@" && return 0
+uv=()  # uv pip install with pip's find-links, where uv is there and wanted
+if [ -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
+  uv=("$venv/bin/uv" pip install --python "$venv/bin/python")
+  if [ -n "${PIP_FIND_LINKS:-}" ]; then uv+=(--find-links "$PIP_FIND_LINKS"); fi
+fi
+install() {  # install ARGS...: uv where it works, pip otherwise
+  if [ "${#uv[@]}" -gt 0 ]; then
+    "${uv[@]}" -q --compile-bytecode "$@" && return 0
     say "uv failed; trying pip"
   fi
   "${pip[@]}" install "$@"
 }
 offers_cpu_torch() {  # does the default index (or find-links) offer a +cpu build of torch?
-  if [ -x "$venv/bin/uv" ] && [ "${SGBENCH_NO_UV:-0}" != 1 ]; then
-    local links=()
-    if [ -n "${PIP_FIND_LINKS:-}" ]; then links=(--find-links "$PIP_FIND_LINKS"); fi
-    "$venv/bin/uv" pip install --dry-run --python "$venv/bin/python" "${links[@]}" "torch==$torch_version" 2>&1 | grep -q '+cpu'
+  if [ "${#uv[@]}" -gt 0 ]; then
+    "${uv[@]}" --dry-run "torch==$torch_version" 2>&1 | grep -q '+cpu'
   else
     "${pip[@]}" install --dry-run --no-deps --report - "torch==$torch_version" 2>/dev/null | grep -q '+cpu'
   fi
