@@ -55,6 +55,9 @@ SOURCES = {
     "literal-rule": "the paper's rule read literally: R grows whenever the window fails",
     "stop-zone": "ours (a deviation): forward speed 0 for every a0 <= 0",
 }
+FAITHFUL = [v for v in VARIANTS if v != "stop-zone"]
+"""The variants within the paper and the authors' code: the standard is chosen among them only (the
+stop-zone map is a listed deviation of ours)."""
 TASK, BUILDER, ENCODER, PROTOCOL, SPLIT = "two-wall", "ground-truth", "scene", 2, "val"
 ROOT = Path(__file__).resolve().parents[1]
 PUBLISHED = ROOT / "leaderboard" / "v2" / "sac-cirl-ablation"
@@ -158,6 +161,18 @@ def publish_runs(out: Path, seeds: list[int], variants: list[str], full: int) ->
     return copied
 
 
+def chosen(frame: pd.DataFrame, seeds: list[int]) -> str | None:
+    """The val rule that picks the standard ``sac-cirl``: among :data:`FAITHFUL` variants with every
+    seed finished, the one with the highest mean val SR; a tie goes to ``baseline`` (the standard
+    already). ``None`` while a faithful variant still has a seed to run."""
+    faithful = frame[frame["variant"].isin(FAITHFUL)]
+    if len(faithful) < len(FAITHFUL) or (faithful["seeds_done"] < len(seeds)).any():
+        return None
+    best = faithful["val_SR"].max()
+    winners = faithful.loc[faithful["val_SR"] == best, "variant"].tolist()
+    return "baseline" if "baseline" in winners else winners[0]
+
+
 def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.DataFrame:
     from sgbench.curriculum import Curriculum
     from sgbench.leaderboard import load_records, scored_records
@@ -207,6 +222,10 @@ def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.D
         lines.append(f"| {r['variant']} | `{r['overrides']}` | {r['source']} | {r['seeds_done']} | {sr} | "
                      f"{r.get('per_seed', '') if isinstance(r.get('per_seed'), str) else ''} | {col} | "
                      f"{r['level_reached']} | {r['collision_at_level2']} |")
+    pick = chosen(frame, seeds)
+    lines += ["", "The standard is chosen on this table by one rule: among the variants within the paper and the authors' "
+              "code (every one but stop-zone), the highest mean val SR over all seeds; a tie keeps the baseline."]
+    lines.append(f"Chosen: **{pick}**." if pick else "Chosen: not yet (a faithful variant still has a seed to run).")
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     return frame
 
