@@ -1,6 +1,7 @@
 """The sac-cirl ablation on val: one variant per switchable detail of the authors' code (and the rule's
 literal reading, and the one action-map deviation), each trained on protocol 2 ``two-wall`` (ground-truth
-graphs, ``scene`` encoder) at the standard budget and scored on the **val** split only (never test).
+graphs, ``scene`` encoder) at :data:`BUDGET` steps (the standard budget when it ran) and scored on the
+**val** split only (never test).
 
     OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python scripts/ablate_sac_cirl.py >> runs/ablation/log.txt 2>&1
     .venv/bin/python scripts/ablate_sac_cirl.py --summary          # the table of what has finished
@@ -8,8 +9,7 @@ graphs, ``scene`` encoder) at the standard budget and scored on the **val** spli
 
 Each (variant, seed) is ``sgbench evaluate --agent sac-cirl --protocol 2 --split val --hyper ...``
 into ``<out>/<variant>/seed<S>/`` (``records.sqlite``, the training run under ``checkpoints/``, the
-command's output in ``evaluate.log``): it trains once (the standard ``baseline`` takes the shipped
-checkpoint, which is that training), then plays the val episodes. One run at a time, seed-major (seed
+command's output in ``evaluate.log``): it trains once, then plays the val episodes. One run at a time, seed-major (seed
 0 of every variant before any seed 1); ``--jobs 2`` runs two side by side (one core each). Resumable: rerun the same command; a finished (variant, seed)
 is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
 
@@ -36,18 +36,24 @@ from pathlib import Path
 
 import pandas as pd
 
+EARLIER = ["curriculum_rule=phi-then-r"]
+"""The standard the ablation started from (``baselines/sac-cirl.toml`` before it chose the literal rule):
+every variant but ``literal-rule`` changes one detail of it."""
 VARIANTS = {
-    "baseline": [],
-    "authors-start": ["curriculum_start=authors"],
-    "authors-steps": ["curriculum_steps=authors"],
-    "easier-replays": ["easier_replays=5"],
-    "contact-grace": ["contact_grace=8"],
+    "baseline": EARLIER,
+    "authors-start": EARLIER + ["curriculum_start=authors"],
+    "authors-steps": EARLIER + ["curriculum_steps=authors"],
+    "easier-replays": EARLIER + ["easier_replays=5"],
+    "contact-grace": EARLIER + ["contact_grace=8"],
     "literal-rule": ["curriculum_rule=literal"],
-    "stop-zone": ["action_map=stop-zone"],
+    "stop-zone": EARLIER + ["action_map=stop-zone"],
 }
-"""Each variant's ``--hyper`` overrides of ``baselines/sac-cirl.toml`` (baseline: none)."""
+"""Each variant's ``--hyper`` overrides of ``baselines/sac-cirl.toml``."""
+BUDGET = 12_000
+"""Training steps of every run: the standard budget when the ablation ran (two-wall); the standard has
+20,000 since."""
 SOURCES = {
-    "baseline": "the standard (baselines/sac-cirl.toml)",
+    "baseline": "the earlier standard (R grows only after a passed window at phi's maximum)",
     "authors-start": "authors' code: R = 1.2 m + radius term",
     "authors-steps": "authors' code: R by 4/60 m, phi by 30 deg",
     "easier-replays": "authors' code: every 5th reset an easier task",
@@ -100,7 +106,7 @@ def run_one(sgbench: str, out: Path, variant: str, seed: int) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     command = [sgbench, "evaluate", "--task", TASK, "--protocol", str(PROTOCOL), "--split", SPLIT,
                "--agent", "sac-cirl", "--builder", BUILDER, "--encoder", ENCODER, "--seeds", str(seed),
-               "--out", str(folder), "--workers", "1", "--quiet"]
+               "--budget", str(BUDGET), "--out", str(folder), "--workers", "1", "--quiet"]
     for pair in VARIANTS[variant]:
         command += ["--hyper", pair]
     print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} start {variant} seed {seed}: {' '.join(command)}", flush=True)
@@ -210,7 +216,7 @@ def summary(out: Path, seeds: list[int], variants: list[str], full: int) -> pd.D
     frame = pd.DataFrame(rows)
     frame.to_csv(out / "summary.csv", index=False)
     lines = [f"# sac-cirl ablation on val ({TASK}, protocol {PROTOCOL}, {BUILDER} graphs, {ENCODER} encoder)", "",
-             f"Standard budget, val split only ({full} episodes a seed); SR and collisions of the scored episodes (starts "
+             f"{BUDGET:,} steps a seed (the standard budget when the ablation ran), val split only ({full} episodes a seed); SR and collisions of the scored episodes (starts "
              "beyond 1.35 m) with the seed- and layout-aware 95% interval; level "
              "reached and collision share (% of the policy's own episodes) at level 2 (1.0 m, 60°; with the authors' "
              "start or steps, level 2 is that ladder's second level) per seed. Written by `scripts/ablate_sac_cirl.py`.",
