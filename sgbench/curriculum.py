@@ -5,12 +5,13 @@ rate over the last ``window`` (30) non-imitation episodes exceeds ``threshold`` 
 and phi is below its maximum, phi += ``phi_step``; "otherwise, phi is set to zero, and R
 is increased". The sentence has two readings, both here (``rule``):
 
-- ``"phi-then-r"`` (the default): "otherwise" is "phi at its maximum": with the window
+- ``"phi-then-r"`` (this class's default): "otherwise" is "phi at its maximum": with the window
   passed and phi at its maximum, phi resets to 0 and R += ``r_step`` (up to ``r_max``; at
   (r_max, phi_max) the level stays); a window that fails changes nothing;
 - ``"literal"``: "otherwise" is everything else: a full window that fails also resets phi
   to 0 and grows R (at ``r_max``: phi to 0 only), so R grows every ``window`` policy episodes
-  whatever the success rate.
+  whatever the success rate. ``sac-cirl``'s standard (``baselines/sac-cirl.toml``
+  ``curriculum_rule``, chosen on val).
 
 The levels: R = ``r_start`` + k ``r_step`` (k = 0 .. while R <= ``r_max``), phi =
 ``phi_start`` + j ``phi_step`` (up to ``phi_max``). The standard (``baselines/sac-cirl.toml``
