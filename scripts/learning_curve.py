@@ -1,6 +1,6 @@
 """The long-budget sac-cirl reference: its learning curve, SR against training steps, on v1 pole and v2 two-wall.
 
-One training of 200k steps (10 x the standard budget) per (task, encoder, seed) with snapshots along the way, each snapshot
+One training of 160k steps (10 x the standard budget) per (task, encoder, seed) with snapshots along the way, each snapshot
 evaluated, drawn as SR against training steps.
 
     mkdir -p runs/learning-curve && OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python scripts/learning_curve.py >> runs/learning-curve/log.txt 2>&1
@@ -12,8 +12,8 @@ Each (task, protocol, encoder, seed) is one ``sgbench train --agent sac-cirl --b
 and each snapshot one ``sgbench evaluate --checkpoint <run>/snapshots/<steps>/model.zip`` into
 ``<out>/<task>-v<P>/<encoder>/seed<S>/<steps>/`` (``records.sqlite``, ``evaluate.log``): on protocol 2 the
 **val** split (never test), on protocol 1 its one fixed episode set (v1 has no val split). The
-snapshots default to 10k steps, the task's standard budget (``baselines/sac-cirl.toml``), then 50k, 100k,
-150k and 200k steps (those within the budget, and the budget). One run at a time; ``--jobs 2`` runs two
+snapshots default to 10k steps, the task's standard budget (``baselines/sac-cirl.toml``), then 50k and
+100k steps (those within the budget, and the budget). One run at a time; ``--jobs 2`` runs two
 (task, encoder, seed) side by side (one core each). Resumable: rerun the same command; an interrupted
 training resumes from its last checkpoint (its snapshots kept), an evaluated snapshot is skipped,
 recorded episodes are kept, and a snapshot already written is evaluated before the training goes on.
@@ -42,9 +42,9 @@ from pathlib import Path
 AGENT, BUILDER = "sac-cirl", "ground-truth"
 DEFAULT_TASKS = ("pole:1", "two-wall:2")
 """The reference's (task, protocol) pairs: v1 ``pole`` and v2 ``two-wall``."""
-DEFAULT_BUDGET = 200_000
-"""10 x the standard budget (20,000 steps on every task, ``baselines/sac-cirl.toml``)."""
-OTHER_SNAPSHOTS = (10_000, 50_000, 100_000, 150_000, 200_000)
+DEFAULT_BUDGET = 160_000
+"""10 x the standard budget (16,000 steps on every task, ``baselines/sac-cirl.toml``)."""
+OTHER_SNAPSHOTS = (10_000, 50_000, 100_000)
 """The snapshots beside the standard budget's (those within the budget)."""
 V1_NOTE = "protocol 1 has one fixed episode set per task (the paper's scenes), no val split: its SR is on that set"
 
@@ -303,7 +303,7 @@ def main(argv=None) -> int:
     p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help="training steps of each run")
     p.add_argument("--snapshots", default=None, metavar="STEPS",
                    help="comma-separated step counts (default: 10k, the task's standard budget, 50k, 100k, "
-                        "150k, 200k, those within --budget, and --budget)")
+                        "those within --budget, and --budget)")
     p.add_argument("--out", type=Path, default=Path("runs/learning-curve"), help="runs and records")
     p.add_argument("--board", type=Path, default=Path("leaderboard"),
                    help="the curves go to <board>/v<P>/training/sac-cirl-learning-curve-<task>.{csv,png,svg}")
