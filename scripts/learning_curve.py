@@ -1,6 +1,6 @@
 """The long-budget sac-cirl reference: its learning curve, SR against training steps, on v1 pole and v2 two-wall.
 
-One training of 160k steps (10 x the standard budget) per (task, encoder, seed) with snapshots along the way, each snapshot
+One training of 180k steps (10 x the standard budget) per (task, encoder, seed) with snapshots along the way, each snapshot
 evaluated, drawn as SR against training steps.
 
     mkdir -p runs/learning-curve && OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python scripts/learning_curve.py >> runs/learning-curve/log.txt 2>&1
@@ -42,8 +42,8 @@ from pathlib import Path
 AGENT, BUILDER = "sac-cirl", "ground-truth"
 DEFAULT_TASKS = ("pole:1", "two-wall:2")
 """The reference's (task, protocol) pairs: v1 ``pole`` and v2 ``two-wall``."""
-DEFAULT_BUDGET = 160_000
-"""10 x the standard budget (16,000 steps on every task, ``baselines/sac-cirl.toml``)."""
+DEFAULT_BUDGET = 180_000
+"""10 x the standard budget (18,000 steps on every task, ``baselines/sac-cirl.toml``)."""
 OTHER_SNAPSHOTS = (10_000, 50_000, 100_000)
 """The snapshots beside the standard budget's (those within the budget)."""
 V1_NOTE = "protocol 1 has one fixed episode set per task (the paper's scenes), no val split: its SR is on that set"

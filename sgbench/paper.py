@@ -16,7 +16,7 @@ What the paper's rows are and ours are not (also in ``baselines/sac-cirl.toml``)
   always has it (30% of its episodes), as in Table II's bottom half and Table III's second row.
 - The paper's graphs in Table II come from its detector (BBQ / ConceptGraphs); ours here are
   ground truth. Table III's are ground truth, as here.
-- The paper trains 500,000-650,000 steps; ``sac-cirl``'s standard budget is 16,000.
+- The paper trains 500,000-650,000 steps; ``sac-cirl``'s standard budget is 18,000.
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ def test_the_curve_has_a_row_per_encoder_and_snapshot_and_a_rerun_redoes_nothing
     frame = pd.read_csv(base.with_suffix(".csv"))
     assert sorted(zip(frame["encoder"], frame["steps"])) == [("none", 100), ("none", 200), ("scene", 100),
                                                              ("scene", 200)]
-    assert set(frame["episode_set"]) == {"val"} and set(frame["standard_budget"]) == {16000}
+    assert set(frame["episode_set"]) == {"val"} and set(frame["standard_budget"]) == {18000}
     assert set(frame["episodes"]) == {2}  # of the 3 val episodes, the 1.0 m start is not scored
     assert ((0 <= frame["SR_lo"]) & (frame["SR_lo"] <= frame["SR"]) & (frame["SR"] <= frame["SR_hi"])
             & (frame["SR_hi"] <= 100)).all()
@@ -108,6 +108,6 @@ def test_bad_arguments_are_refused_in_one_line(script, tmp_path, capsys, extra, 
 
 def test_the_default_snapshots_start_at_the_standard_budget(monkeypatch):
     module = _load(monkeypatch)
-    assert module.default_snapshots("two-wall", 160_000) == (10_000, 16_000, 50_000, 100_000, 160_000)
-    assert module.default_snapshots("pole", 60_000) == (10_000, 16_000, 50_000, 60_000)
+    assert module.default_snapshots("two-wall", 180_000) == (10_000, 18_000, 50_000, 100_000, 180_000)
+    assert module.default_snapshots("pole", 60_000) == (10_000, 18_000, 50_000, 60_000)
     assert module.default_snapshots("pole", 15_000) == (10_000, 15_000)
