@@ -9,9 +9,9 @@ graphs, ``scene`` encoder) at :data:`BUDGET` steps (the standard budget when it 
 
 Each (variant, seed) is ``sgbench evaluate --agent sac-cirl --protocol 2 --split val --hyper ...``
 into ``<out>/<variant>/seed<S>/`` (``records.sqlite``, the training run under ``checkpoints/``, the
-command's output in ``evaluate.log``): it trains once, then plays the val episodes. One run at a time, seed-major (seed
-0 of every variant before any seed 1); ``--jobs 2`` runs two side by side (one core each). Resumable: rerun the same command; a finished (variant, seed)
-is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
+command's output in ``evaluate.log``): it trains once, then plays the val episodes. One run at a time,
+seed-major (seed 0 of every variant before any seed 1); ``--jobs 2`` runs two side by side (one core
+each). Resumable: rerun the same command; a finished (variant, seed) is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
 
 After each run, ``<out>/summary.md`` and ``summary.csv`` (``--publish``: also
 ``leaderboard/v2/sac-cirl-ablation.{md,csv}``, the committed table, and the runs' records and
@@ -51,7 +51,7 @@ VARIANTS = {
 """Each variant's ``--hyper`` overrides of ``baselines/sac-cirl.toml``."""
 BUDGET = 12_000
 """Training steps of every run: the standard budget when the ablation ran (two-wall); the standard has
-20,000 since."""
+18,000 since."""
 SOURCES = {
     "baseline": "the earlier standard (R grows only after a passed window at phi's maximum)",
     "authors-start": "authors' code: R = 1.2 m + radius term",
