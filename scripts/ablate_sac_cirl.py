@@ -11,7 +11,8 @@ Each (variant, seed) is ``sgbench evaluate --agent sac-cirl --protocol 2 --split
 into ``<out>/<variant>/seed<S>/`` (``records.sqlite``, the training run under ``checkpoints/``, the
 command's output in ``evaluate.log``): it trains once, then plays the val episodes. One run at a time,
 seed-major (seed 0 of every variant before any seed 1); ``--jobs 2`` runs two side by side (one core
-each). Resumable: rerun the same command; a finished (variant, seed) is skipped, an interrupted training resumes from its last checkpoint, recorded episodes are kept.
+each). Resumable: rerun the same command; a finished (variant, seed) is skipped, an interrupted
+training resumes from its last checkpoint, recorded episodes are kept.
 
 After each run, ``<out>/summary.md`` and ``summary.csv`` (``--publish``: also
 ``leaderboard/v2/sac-cirl-ablation.{md,csv}``, the committed table, and the runs' records and
