@@ -239,6 +239,8 @@ def _cmd_bench(args) -> int:
               f"load average {r['load'][0]:.1f} -> {r['load'][1]:.1f}")
         print(f"  {agent} {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}   ({r['command']})")
+        if r["late_ratio"] is not None:
+            print(f"  ratio over the second half of the steps (the later curriculum levels) {r['late_ratio']:.2f}")
         if r["distill"]:
             d = r["distill"]
             print(f"  distillation {d['steps']} steps in {d['seconds']:.0f} s: {d['steps_per_s']:6.1f} steps/s   "

@@ -67,6 +67,7 @@ def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     assert r["encoder"] == "scene" and r["steps"] == 300 and r["features"] > 6 + 128
     assert r["steps_per_s"] > 0 and r["bare_steps_per_s"] > 0
     assert r["ratio"] == pytest.approx(r["steps_per_s"] / r["bare_steps_per_s"])
+    assert r["late_ratio"] > 0  # the second half of the 100-step chunks on its own
     assert set(r["share"]) == {"environment", "expert_labels", "sac_update", "bc_update", "other"}
     assert sum(r["share"].values()) == pytest.approx(1.0, abs=0.02) and r["share"]["sac_update"] > 0
     assert r["share"]["expert_labels"] == 0.0  # the paper's imitation: demonstrations only, no labels

@@ -71,6 +71,7 @@ class _BareBeside(BaseCallback):
         self.hyper, self.learning_starts, self.chunk, self.device = hyper, learning_starts, chunk, device
         self.agent_s = self.bare_s = 0.0
         self.bare_steps = 0
+        self.chunks: list[tuple[float, float]] = []  # (agent s, bare s) of each full chunk, in order
         self.bare = None
         self.features = 0
         self._streams = None  # the bare SAC's random streams between its chunks
@@ -95,6 +96,14 @@ class _BareBeside(BaseCallback):
             self._bare_chunk(self.chunk)
         return True
 
+    def late_ratio(self) -> float | None:
+        """The agent's steps/s over the bare SAC's in the second half of the full chunks (the agent's
+        later curriculum levels, where its episodes are longest), or None with fewer than two chunks."""
+        late = self.chunks[len(self.chunks) // 2:]
+        if len(self.chunks) < 2:
+            return None
+        return sum(b for _, b in late) / sum(a for a, _ in late)
+
     def _on_training_end(self) -> None:
         self.agent_s += time.perf_counter() - self._t0
         left = self.num_timesteps - self.model._num_timesteps_at_start - self.bare_steps
@@ -102,13 +111,17 @@ class _BareBeside(BaseCallback):
             self._bare_chunk(left, last=True)
 
     def _bare_chunk(self, steps: int, last: bool = False) -> None:
+        agent_chunk = time.perf_counter() - self._t0
         if not last:
-            self.agent_s += time.perf_counter() - self._t0
+            self.agent_s += agent_chunk
         agent_streams = _streams()
         _set_streams(self._streams)
         t0 = time.perf_counter()
         self.bare.learn(steps, reset_num_timesteps=self.bare_steps == 0)
-        self.bare_s += time.perf_counter() - t0
+        bare_chunk = time.perf_counter() - t0
+        self.bare_s += bare_chunk
+        if not last and steps == self.chunk:
+            self.chunks.append((agent_chunk, bare_chunk))
         self.bare_steps += steps
         self._streams = _streams()
         _set_streams(agent_streams)
@@ -247,7 +260,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     return dict(task=task, protocol=protocol, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
                 device=device, cold_store=cold_store, chunk=chunk, command=command, load=load,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
-                ratio=ours_steps_per_s / bare_steps_per_s, distill=distill,
+                ratio=ours_steps_per_s / bare_steps_per_s, late_ratio=beside.late_ratio(), distill=distill,
                 share={"environment": (totals["environment"] - totals["expert_labels"]) / learn_s,
                        "expert_labels": totals["expert_labels"] / learn_s,
                        **{k: totals[k] / learn_s for k in ("sac_update", "bc_update")},
