@@ -60,9 +60,10 @@ def test_the_default_curriculum_moves_exactly_as_before(clear):
     assert set(c.state_dict()) == {"config", "r_index", "phi_index", "results", "changes"}  # the old state's keys
 
 
-def test_the_standard_resolves_to_the_curriculum_it_trained_with_before():
+def test_the_standard_resolves_to_the_curriculum_it_trained_with_before_but_the_literal_rule():
     hyper, cur = resolve_hyper(TrainSettings(task="pole"))
-    assert {k: hyper[k] for k in CURRICULUM_FIXES} == CURRICULUM_FIXES
+    # the rule's literal reading was chosen on val (leaderboard/v2/sac-cirl-ablation.md); every other detail as before
+    assert {k: hyper[k] for k in CURRICULUM_FIXES} == dict(CURRICULUM_FIXES, curriculum_rule="literal")
     assert cur == CurriculumConfig(r_start=1.0, r_step=0.5, r_max=3.0, phi_step=math.radians(60.0),
                                    phi_max=math.radians(180.0))
 
