@@ -99,9 +99,9 @@ class _BareBeside(BaseCallback):
     def late_ratio(self) -> float | None:
         """The agent's steps/s over the bare SAC's in the second half of the full chunks (the agent's
         later curriculum levels, where its episodes are longest), or None with fewer than two chunks."""
-        late = self.chunks[len(self.chunks) // 2:]
         if len(self.chunks) < 2:
             return None
+        late = self.chunks[len(self.chunks) // 2:]
         return sum(b for _, b in late) / sum(a for a, _ in late)
 
     def _on_training_end(self) -> None:
