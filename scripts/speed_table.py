@@ -27,10 +27,12 @@ ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "speed.md"
 START, END = "<!-- speed-table:start -->", "<!-- speed-table:end -->"
 
-TRAIN = [("pole", 1, False), ("two-wall", 1, False), ("random-chairs", 1, False),
-         ("pole", 2, False), ("two-wall", 2, False), ("random-chairs", 2, False),
-         ("pole", 2, True), ("two-wall", 2, True), ("random-chairs", 2, True)]
-"""sac-cirl's training rows: (task, protocol, cold layout store)."""
+TRAIN = [(task, protocol, cold, start) for start in (None, 3.0) for protocol in (1, 2)
+         for task in ("pole", "two-wall", "random-chairs") for cold in ((False, True) if protocol == 2 else (False,))
+         if not (cold and start)]
+"""sac-cirl's training rows: (task, protocol, cold layout store, the curriculum's first start distance in m or
+None for the standard's): from the first level, from a cold store, and at the last distance level (3.0 m,
+where the literal rule spends most of the budget)."""
 
 
 def _bench(sgbench: str, args: list[str]):
@@ -80,10 +82,12 @@ def rows_eval(sgbench):
 
 def rows_train(sgbench, steps: int):
     rows = []
-    for task, protocol, cold in TRAIN:
+    for task, protocol, cold, start in TRAIN:
         args = ["train", "--agent", "sac-cirl", "--task", task, "--protocol", str(protocol), "--steps", str(steps)]
-        r = _bench(sgbench, args + (["--cold-store"] if cold else []))
-        rows.append((f"`bench train` (sac-cirl, {task}, v{protocol}{', cold store' if cold else ''})",
+        args += (["--cold-store"] if cold else []) + (["--start-distance", f"{start:g}"] if start else [])
+        r = _bench(sgbench, args)
+        where = (", cold store" if cold else "") + (f", starts at {start:g} m" if start else "")
+        rows.append((f"`bench train` (sac-cirl, {task}, v{protocol}{where})",
                      f"{r['features']} features, [256, 256], batch 256, {steps} steps",
                      _cell(r["steps_per_s"], "steps/s"), _cell(r["bare_steps_per_s"], "steps/s") + " (bare SB3 SAC)",
                      f"{r['ratio']:.2f}"))

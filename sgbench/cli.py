@@ -232,15 +232,19 @@ def _cmd_bench(args) -> int:
         agent = args.agent or "sac-cirl"  # as sgbench train
         r = bench_train(task=args.task, encoder=args.encoder or "scene", steps=args.steps,
                         text_encoder=args.text_encoder, hyper=parse_options(args.hyper), progress=say, agent=agent,
-                        protocol=args.protocol, device=args.device, cold_store=args.cold_store)
+                        protocol=args.protocol, device=args.device, cold_store=args.cold_store,
+                        start_distance=args.start_distance)
+        starts = f", curriculum from {r['start_distance']:g} m" if r["start_distance"] is not None else ""
         print(f"sgbench bench train: {agent} on {r['task']} (protocol v{args.protocol}, {r['encoder']} encoder, "
-              f"{r['features']} features, {r['device']}{', cold layout store' if r['cold_store'] else ''}), "
+              f"{r['features']} features, {r['device']}{', cold layout store' if r['cold_store'] else ''}{starts}), "
               f"{r['steps']} steps, one process, a bare SB3 SAC alternating every {r['chunk']} steps; "
               f"load average {r['load'][0]:.1f} -> {r['load'][1]:.1f}")
         print(f"  {agent} {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}   ({r['command']})")
         if r["late_ratio"] is not None:
             print(f"  ratio over the second half of the steps (the later curriculum levels) {r['late_ratio']:.2f}")
+        if r["distances"]:
+            print(f"  start distances played (curriculum levels): {', '.join(f'{d:g}' for d in r['distances'])} m")
         if r["distill"]:
             d = r["distill"]
             print(f"  distillation {d['steps']} steps in {d['seconds']:.0f} s: {d['steps_per_s']:6.1f} steps/s   "
@@ -1001,6 +1005,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cold-store", action="store_true",
                    help="(train, protocol 2) start from an empty layout store, as a fresh machine (the shipped "
                         "train-layout packs still answer; SGBENCH_LAYOUT_PACK=off ignores them too)")
+    p.add_argument("--start-distance", type=float, default=None, metavar="R",
+                   help="(train) the curriculum's first start distance in m (default: [curriculum] r_start of "
+                        "baselines/<agent>.toml); 3.0 times the last distance level")
     opts(p, "--hyper", "the training (train): a [hyper] value of baselines/<agent>.toml, e.g. expert_labels=all")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_bench)

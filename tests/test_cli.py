@@ -92,6 +92,22 @@ def test_bench_train_compares_sac_cirl_with_a_bare_sb3_sac(tmp_path, capsys):
     assert 0 < inputs < json.loads(path.read_text())["features"]
 
 
+def test_bench_train_times_the_last_distance_level_with_start_distance(tmp_path, capsys):
+    path = tmp_path / "train.json"
+    args = ["bench", "train", "--agent", "sac-cirl", "--steps", "200", "--text-encoder", "hashing", "--quiet",
+            "--json", str(path)]
+    assert main(args) == 0
+    assert json.loads(path.read_text())["distances"][0] == 1.0  # the standard curriculum starts at 1.0 m
+    assert main(args + ["--start-distance", "3.0"]) == 0
+    r = json.loads(path.read_text())
+    assert r["distances"] == [3.0] and r["start_distance"] == 3.0 and r["ratio"] > 0
+    assert "--start-distance 3" in r["command"] and "start distances played (curriculum levels): 3 m" in capsys.readouterr().out
+    # beyond the curriculum's farthest level: one line, exit 2
+    assert main(args + ["--start-distance", "4"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--start-distance 4" in err[0] and "r_max" in err[0]
+
+
 # ------------------------------------------------------------------ a command line that explains itself
 def _subparsers():
     import argparse

@@ -10,7 +10,10 @@ taken out of the environment's share), and the rest of SB3's loop (acting, stori
 transitions, callbacks). With ``distill_steps`` > 0 the distillation after the budget is
 timed too, against a plain torch MLP of the actor's head (the distilled widths, on as many
 inputs as the distillation fits) fitted on random features with the same steps and batch.
-``hyper`` overrides ``[hyper]`` values as ``sgbench train --hyper`` does.
+``hyper`` overrides ``[hyper]`` values as ``sgbench train --hyper`` does. ``start_distance`` (m)
+moves the curriculum's first level there (``[curriculum] r_start``; ``r_max`` stays): 3.0 times the
+training as it runs at the last distance level, where ``sac-cirl``'s literal rule spends most of its
+budget (the starts 3.0 m from the goal: the longest episodes, the most resets into collisions).
 
 The bare baseline is stable-baselines3's own SAC with the same network, batch, update ratio,
 learning rate, ``learning_starts`` and feature size, on an environment that costs nothing (a
@@ -28,6 +31,7 @@ shipped with the package still answer (:mod:`sgbench.sim.layout_store`); with
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -128,6 +132,18 @@ class _BareBeside(BaseCallback):
         self._t0 = time.perf_counter()
 
 
+def _distances(out: str) -> list[float]:
+    """The start distances R (m) of the curriculum levels the run's episodes played, ascending (from its
+    ``episodes.csv``; empty where it keeps none)."""
+    import glob
+
+    import pandas as pd
+
+    frames = [pd.read_csv(f) for f in glob.glob(os.path.join(out, "**", "episodes.csv"), recursive=True)]
+    frames = [f for f in frames if len(f) and "level_R" in f]
+    return sorted({round(float(r), 4) for f in frames for r in f["level_R"]})
+
+
 def _streams() -> tuple:
     """The global random streams SB3 draws from: numpy's, torch's (CPU and CUDA) and Python's."""
     import random
@@ -152,9 +168,9 @@ def _set_streams(streams: tuple) -> None:
 
 def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, text_encoder: str | None = None,
                 learning_starts: int = 200, hyper: dict | None = None, progress=print, agent: str = "dagger",
-                protocol: int = 1, device: str = "cpu", cold_store: bool = False, chunk: int = 100) -> dict:
+                protocol: int = 1, device: str = "cpu", cold_store: bool = False, chunk: int = 100,
+                start_distance: float | None = None) -> dict:
     """Steps/s of the agent's training and of the bare SB3 SAC beside it, and the agent's time split (shares of wall time)."""
-    import os
 
     import torch
     from stable_baselines3 import SAC
@@ -170,12 +186,21 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     if steps <= 0 or chunk <= 0:
         raise ValueError(f"need steps and chunk > 0, got {steps}, {chunk}")
     device = check_device(device)  # before anything is made
+    curriculum_options = {}
+    if start_distance is not None:
+        from sgbench.training.config import load_baseline
+
+        r_max = float(load_baseline(agent)["curriculum"]["r_max"])
+        if not 0 < start_distance <= r_max:
+            raise ValueError(f"--start-distance {start_distance:g}: the curriculum's first start distance must be "
+                             f"in (0, {r_max:g}] m (its r_max in baselines/{agent}.toml)")
+        curriculum_options["r_start"] = float(start_distance)
     torch.set_num_threads(1)
     out = tempfile.mkdtemp(prefix="sgbench-bench-train-")
     settings = TrainSettings(task=task, encoder=encoder, text_encoder=text_encoder or DEFAULT_TEXT_ENCODER,
                              budget=steps, out=out, hyper=dict(hyper or {}, learning_starts=learning_starts,
                                                                checkpoint_every=10 * steps), agent=agent,
-                             protocol=protocol, device=device)
+                             protocol=protocol, device=device, curriculum_options=curriculum_options)
     hyper, _ = resolve_hyper(settings)
     totals: dict[str, float] = defaultdict(float)
     real = (SAC.train, CirlSAC._behaviour_cloning_step, training_run.make_env, OracleAgent.label)
@@ -215,6 +240,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         features["widths"] = list(model.actor.net_arch)  # the final actor's: the distilled head where there is one
         meta = read_sidecar(path)
         distill_s, distill_inputs = meta.get("distill_s"), meta.get("distill_inputs")
+        distances = _distances(out)
     finally:
         SAC.train = real[0]
         CirlSAC._behaviour_cloning_step = real[1]
@@ -256,9 +282,11 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
     ours_steps_per_s = steps / learn_s
     bare_steps_per_s = beside.bare_steps / bare_s
     command = (f"sgbench bench train --agent {agent} --task {task} --protocol {protocol} --encoder {encoder} "
-               f"--steps {steps}{' --device ' + device if device != 'cpu' else ''}{' --cold-store' if cold_store else ''}")
+               f"--steps {steps}{' --device ' + device if device != 'cpu' else ''}{' --cold-store' if cold_store else ''}"
+               f"{f' --start-distance {start_distance:g}' if start_distance is not None else ''}")
     return dict(task=task, protocol=protocol, encoder=encoder, steps=steps, features=features["dim"], wall_s=wall,
-                device=device, cold_store=cold_store, chunk=chunk, command=command, load=load,
+                device=device, cold_store=cold_store, start_distance=start_distance, distances=distances, chunk=chunk,
+                command=command, load=load,
                 steps_per_s=ours_steps_per_s, bare_steps_per_s=bare_steps_per_s,
                 ratio=ours_steps_per_s / bare_steps_per_s, late_ratio=beside.late_ratio(), distill=distill,
                 share={"environment": (totals["environment"] - totals["expert_labels"]) / learn_s,
