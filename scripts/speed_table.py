@@ -35,6 +35,12 @@ None for the standard's): from the first level, from a cold store, and at the la
 where the literal rule spends most of the budget)."""
 
 
+def rows_of(rows: list[str], part: str) -> list[str]:
+    """The table rows (without their leading ``| ``) of one part: those whose benchmark cell is
+    ``bench <part>``, with or without options (```bench env --protocol 2```)."""
+    return [r for r in rows if re.match(rf"`bench {re.escape(part)}[` ]", r)]
+
+
 def _bench(sgbench: str, args: list[str]):
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "result.json"
@@ -153,11 +159,16 @@ def main(argv=None) -> int:
             new[part] = [f"{a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in
                          (PARTS[part](args.sgbench, args.train_steps) if part == "train" else PARTS[part](args.sgbench))]
         else:
-            new[part] = [r for r in old_rows if r.startswith(f"`bench {part}`")]
+            new[part] = rows_of(old_rows, part)
     load1 = os.getloadavg()[0]
     stamp = (f"Measured {datetime.date.today().isoformat()} at commit `{_commit()}` on {_cpu()} "
              f"({os.cpu_count()} cores), load average {load0:.1f} -> {load1:.1f} "
              f"(`scripts/speed_table.py{' --only ' + args.only if args.only != ','.join(PARTS) else ''}`).")
+    if args.only != ",".join(PARTS):  # the rows not measured keep the line that dates them
+        old_stamp = next((line for line in text.split(START, 1)[1].splitlines() if line.startswith("Measured ")), "")
+        old_stamp = old_stamp.split(" The other rows: ", 1)[-1].removeprefix("measured ").removeprefix("Measured ")
+        if old_stamp:
+            stamp += " The other rows: measured " + old_stamp
     table = [stamp, "", "| benchmark | what | measured | bare baseline (same run) | ratio |", "|---|---|---|---|---|"]
     table += ["| " + r for part in PARTS for r in new[part]]
     head, rest = text.split(START, 1)
