@@ -1,17 +1,12 @@
 """The committed sac-cirl ablation table compiles again, from a clone, out of its committed runs."""
 
-import importlib.util
 import shutil
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("ablate_sac_cirl", ROOT / "scripts" / "ablate_sac_cirl.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from script_loader import load_script
+
+    return load_script("ablate_sac_cirl")
 
 
 def test_the_committed_ablation_table_is_its_committed_runs_summary(tmp_path, capsys):

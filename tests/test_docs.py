@@ -1,7 +1,6 @@
 """The documentation site (mkdocs.yml, docs/): it builds with `mkdocs build --strict`, its links to
 the repository's files work in the site as on GitHub, and its command-line page is the parser's."""
 
-import importlib.util
 import os
 import re
 import subprocess
@@ -14,10 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _script(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from script_loader import load_script
+
+    return load_script(name)
 
 
 def test_the_cli_page_is_the_parsers_own():

@@ -3,24 +3,18 @@
 from __future__ import annotations
 
 import contextlib
-import importlib.util
-import sys
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "learning_curve.py"
 TINY = ["--hyper", "learning_starts=50", "--hyper", "net_arch=[32,32]", "--hyper", "batch_size=32",
         "--hyper", "buffer_size=5000"]
 
 
 def _load(monkeypatch):
-    spec = importlib.util.spec_from_file_location("learning_curve", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "learning_curve", module)  # its dataclass looks its module up
-    spec.loader.exec_module(module)
-    return module
+    from script_loader import load_script
+
+    return load_script("learning_curve", monkeypatch)  # in sys.modules: its dataclass looks its module up
 
 
 @pytest.fixture

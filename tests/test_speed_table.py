@@ -1,16 +1,14 @@
 """scripts/speed_table.py --only: the rows it does not measure stay in docs/speed.md."""
 
-import importlib.util
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("speed_table", ROOT / "scripts" / "speed_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from script_loader import load_script
+
+    return load_script("speed_table")
 
 
 def test_a_part_keeps_its_rows_with_options_and_only_its_own():
