@@ -36,6 +36,7 @@ import shutil
 import tempfile
 import time
 from collections import defaultdict
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -132,16 +133,14 @@ class _BareBeside(BaseCallback):
         self._t0 = time.perf_counter()
 
 
-def _distances(out: str) -> list[float]:
+def _distances(run_dir: Path) -> list[float]:
     """The start distances R (m) of the curriculum levels the run's episodes played, ascending (from its
-    ``episodes.csv``; empty where it keeps none)."""
-    import glob
-
+    ``episodes.csv``, beside its model; empty where it keeps none)."""
     import pandas as pd
 
-    frames = [pd.read_csv(f) for f in glob.glob(os.path.join(out, "**", "episodes.csv"), recursive=True)]
-    frames = [f for f in frames if len(f) and "level_R" in f]
-    return sorted({round(float(r), 4) for f in frames for r in f["level_R"]})
+    log = run_dir / "episodes.csv"
+    frame = pd.read_csv(log) if log.exists() else pd.DataFrame()
+    return sorted({round(float(r), 4) for r in frame.get("level_R", [])})
 
 
 def _streams() -> tuple:
@@ -240,7 +239,7 @@ def bench_train(task: str = "pole", encoder: str = "scene", steps: int = 2000, t
         features["widths"] = list(model.actor.net_arch)  # the final actor's: the distilled head where there is one
         meta = read_sidecar(path)
         distill_s, distill_inputs = meta.get("distill_s"), meta.get("distill_inputs")
-        distances = _distances(out)
+        distances = _distances(Path(path).parent)
     finally:
         SAC.train = real[0]
         CirlSAC._behaviour_cloning_step = real[1]
