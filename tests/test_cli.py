@@ -108,6 +108,18 @@ def test_bench_train_times_the_last_distance_level_with_start_distance(tmp_path,
     assert len(err) == 1 and "--start-distance 4" in err[0] and "r_max" in err[0]
 
 
+
+def test_bench_train_reports_no_start_distances_for_a_training_without_curriculum(tmp_path):
+    """dagger trains on the task's own starts: its episodes.csv has no level_R values, and none is reported."""
+    from sgbench.bench.train import _distances
+
+    (tmp_path / "episodes.csv").write_text("episode,level_R,level_phi\n0,,\n1,,\n")
+    assert _distances(tmp_path) == []
+    (tmp_path / "episodes.csv").write_text("episode,level_R,level_phi\n0,1.0,0\n1,1.5,0\n2,1.0,0.5\n")
+    assert _distances(tmp_path) == [1.0, 1.5]
+    assert _distances(tmp_path / "missing") == []
+
+
 # ------------------------------------------------------------------ a command line that explains itself
 def _subparsers():
     import argparse

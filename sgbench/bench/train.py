@@ -135,12 +135,12 @@ class _BareBeside(BaseCallback):
 
 def _distances(run_dir: Path) -> list[float]:
     """The start distances R (m) of the curriculum levels the run's episodes played, ascending (from its
-    ``episodes.csv``, beside its model; empty where it keeps none)."""
+    ``episodes.csv``, beside its model; empty where it keeps none or trains without a curriculum)."""
     import pandas as pd
 
     log = run_dir / "episodes.csv"
     frame = pd.read_csv(log) if log.exists() else pd.DataFrame()
-    return sorted({round(float(r), 4) for r in frame.get("level_R", [])})
+    return sorted({round(float(r), 4) for r in frame.get("level_R", pd.Series(dtype=float)).dropna()})
 
 
 def _streams() -> tuple:
