@@ -142,9 +142,9 @@ def publish_runs(out: Path, seeds: list[int], variants: list[str], full: int) ->
     """Copy every finished (variant, seed)'s records (gzip) and training log (``episodes.csv``,
     ``model.json``) to :data:`PUBLISHED_RUNS`, from which ``--out`` of that folder with ``--summary``
     compiles the committed table again; returns how many were copied."""
-    import gzip
     import shutil
-    import tempfile
+
+    from sgbench.records import pack_records
 
     copied = 0
     for variant in variants:
@@ -155,13 +155,7 @@ def publish_runs(out: Path, seeds: list[int], variants: list[str], full: int) ->
                 continue
             target = PUBLISHED_RUNS / variant / f"seed{seed}"
             (target / "training").mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory() as tmp:  # SQLite's backup: the write-ahead log's rows too
-                flat = Path(tmp) / "records.sqlite"
-                with sqlite3.connect(f"file:{folder / 'records.sqlite'}?mode=ro", uri=True) as src, \
-                        sqlite3.connect(flat) as dst:
-                    src.backup(dst)
-                with flat.open("rb") as src, gzip.GzipFile(target / "records.sqlite.gz", "wb", mtime=0) as dst:
-                    shutil.copyfileobj(src, dst)
+            pack_records(folder / "records.sqlite", target / "records.sqlite.gz")
             for name in ("episodes.csv", "model.json"):
                 shutil.copyfile(run / name, target / "training" / name)
             copied += 1

@@ -19,11 +19,19 @@ training resumes from its last checkpoint (its snapshots kept), an evaluated sna
 recorded episodes are kept, and a snapshot already written is evaluated before the training goes on.
 Stopping the script (SIGTERM, Ctrl-C) stops the command it runs; none is left running behind it.
 
+Each snapshot whose whole episode set is recorded is published: its records, compressed, to
+``<board>/v<P>/training/sac-cirl-learning-curve-runs/<task>/<encoder>/seed<S>/<steps>/records.sqlite.gz``,
+and a finished training's log (``episodes.csv``, ``model.json``: ``scripts/sac_cirl_diagnosis.py``
+draws where its episodes end) to ``.../<encoder>/seed<S>/training/``. A published snapshot counts as
+evaluated, so a run whose snapshots are all published is not trained again, and the curves of
+encoders run in different sessions (on different machines) come together. Records of uncommitted code
+(``code_version`` ending in ``.dirty``) are not published (``--allow-dirty`` publishes them).
+
 After each step, per task ``<board>/v<P>/training/sac-cirl-learning-curve-<task>.csv`` (one row per
 encoder and snapshot: steps, SR of the scored episodes with its seed- and layout-aware 95% interval,
 :func:`sgbench.stats.seed_aware`) and its figure (``.png``, ``.svg``: one line per encoder, the
-standard budget marked), from what has finished: a seed counts at a snapshot once its whole episode
-set is recorded.
+standard budget marked), from every published snapshot of the task (any encoder and seed) and those of
+this invocation's runs evaluated but not published.
 """
 
 from __future__ import annotations
@@ -47,6 +55,8 @@ DEFAULT_BUDGET = 180_000
 OTHER_SNAPSHOTS = (10_000, 50_000, 100_000)
 """The snapshots beside the standard budget's (those within the budget)."""
 V1_NOTE = "protocol 1 has one fixed episode set per task (the paper's scenes), no val split: its SR is on that set"
+PUBLISHED = "sac-cirl-learning-curve-runs"
+"""The folder, in ``<board>/v<P>/training/``, of the curves' published records and training logs."""
 
 
 @dataclass(frozen=True)
@@ -85,10 +95,10 @@ class Curve:
     """Where one invocation's runs, records and figures lie, and what of them has finished."""
 
     def __init__(self, out: Path, board: Path, budget: int, snapshots: tuple[int, ...] | None, text_encoder: str,
-                 episodes: int | None, hyper: list[str], sgbench: str, device: str = "cpu"):
+                 episodes: int | None, hyper: list[str], sgbench: str, device: str = "cpu", allow_dirty: bool = False):
         self.out, self.board, self.budget, self.text_encoder = Path(out), Path(board), int(budget), text_encoder
         self.given_snapshots, self.episodes, self.hyper, self.sgbench = snapshots, episodes, list(hyper), sgbench
-        self.device = device
+        self.device, self.allow_dirty = device, allow_dirty
 
     def snapshots(self, task: str) -> tuple[int, ...]:
         return self.given_snapshots or default_snapshots(task, self.budget)
@@ -135,8 +145,53 @@ class Curve:
         except (ValueError, OSError):
             return False
 
+    def published_dir(self, task: str, protocol: int) -> Path:
+        """The task's published records and training logs (committed with the board)."""
+        return self.board / f"v{protocol}" / "training" / PUBLISHED / task
+
+    def published_records(self, job: Job, steps: int) -> Path:
+        return self.published_dir(job.task, job.protocol) / job.encoder / f"seed{job.seed}" / str(steps) / \
+            "records.sqlite.gz"
+
+    def published(self, job: Job, steps: int) -> bool:
+        return packed_episodes(self.published_records(job, steps)) >= self.set_size(job.task, job.protocol)
+
     def evaluated(self, job: Job, steps: int) -> bool:
-        return recorded(self.eval_dir(job, steps)) >= self.set_size(job.task, job.protocol)
+        """The snapshot's whole episode set is recorded: in this invocation's runs, or published."""
+        return (recorded(self.eval_dir(job, steps)) >= self.set_size(job.task, job.protocol)
+                or self.published(job, steps))
+
+    def finished(self, job: Job) -> bool:
+        """Every snapshot of the run is evaluated (and the training done, unless all are published)."""
+        snapshots = self.snapshots(job.task)
+        if all(self.published(job, s) for s in snapshots):
+            return True
+        return self.trained(job) and all(self.evaluated(job, s) for s in snapshots if self.snapshot(job, s).exists())
+
+    def publish(self, job: Job) -> None:
+        """Publish the run's evaluated snapshots not published yet (records from committed code only,
+        unless ``allow_dirty``), and its training log once the training is done."""
+        import shutil
+
+        from sgbench.records import pack_records
+
+        for steps in self.snapshots(job.task):
+            db = self.eval_dir(job, steps) / "records.sqlite"
+            if self.published(job, steps) or recorded(db.parent) < self.set_size(job.task, job.protocol):
+                continue
+            dirty = [v for v in code_versions(db) if v.endswith(".dirty")]
+            if dirty and not self.allow_dirty:
+                _say(f"not published: {db} was recorded from uncommitted code ({dirty[0]}); commit and evaluate "
+                     f"again (--allow-dirty publishes it)")
+                continue
+            pack_records(db, self.published_records(job, steps))
+        run = self.settings(job).run_dir()
+        if self.trained(job):
+            target = self.published_dir(job.task, job.protocol) / job.encoder / f"seed{job.seed}" / "training"
+            target.mkdir(parents=True, exist_ok=True)
+            for name in ("episodes.csv", "model.json"):
+                if (run / name).exists():
+                    shutil.copyfile(run / name, target / name)
 
     def train_command(self, job: Job) -> list[str]:
         command = [self.sgbench, "train", "--agent", AGENT, "--task", job.task, "--protocol", str(job.protocol),
@@ -165,6 +220,23 @@ def recorded(folder: Path) -> int:
     from sgbench.records import recorded_episodes
 
     return recorded_episodes(folder / "records.sqlite")
+
+
+def packed_episodes(path: Path) -> int:
+    """Episodes in a published ``records.sqlite.gz`` (0 if there is none)."""
+    if not path.exists():
+        return 0
+    from sgbench.leaderboard import load_records
+
+    return len(load_records([path]))
+
+
+def code_versions(db: Path) -> list[str]:
+    """The ``code_version`` of every run in the records database ``db``."""
+    import sqlite3
+
+    with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as conn:
+        return [row[0] for row in conn.execute("SELECT code_version FROM runs")]
 
 
 RUNNING: set = set()
@@ -246,8 +318,8 @@ def run_job(curve: Curve, job: Job, after_step=lambda: None) -> int:
     if not curve.trained(job):
         failed += _step(f"train {job} to {curve.budget} steps", curve.train_command(job),
                         curve.job_dir(job) / "train.log") != 0
-        after_step()
         evaluate_written()
+        after_step()
     missing = [s for s in curve.snapshots(job.task) if not curve.snapshot(job, s).exists()]
     if missing and curve.trained(job):
         _say(f"{job}: no snapshot at {', '.join(map(str, missing))} steps (the run had passed them before they were "
@@ -264,9 +336,13 @@ def summary(curve: Curve, task: str, protocol: int, encoders: list[str], seeds: 
     from sgbench.leaderboard import load_records
     from sgbench.viz.learning_curve import curve_table, plot_learning_curve
 
-    folders = [curve.eval_dir(job, steps) / "records.sqlite"
-               for job in (Job(task, protocol, e, s) for e in encoders for s in seeds)
-               for steps in curve.snapshots(task) if curve.evaluated(job, steps)]
+    size = curve.set_size(task, protocol)
+    folders = [p for p in sorted(curve.published_dir(task, protocol).glob("*/seed*/*/records.sqlite.gz"))
+               if packed_episodes(p) >= size]
+    folders += [curve.eval_dir(job, steps) / "records.sqlite"
+                for job in (Job(task, protocol, e, s) for e in encoders for s in seeds)
+                for steps in curve.snapshots(task)
+                if not curve.published(job, steps) and recorded(curve.eval_dir(job, steps)) >= size]
     if not folders:
         _say(f"{task} v{protocol}: no snapshot evaluated yet: no curve")
         return []
@@ -315,6 +391,8 @@ def main(argv=None) -> int:
     p.add_argument("--hyper", action="append", default=[], metavar="KEY=VALUE",
                    help="a [hyper] override of baselines/sac-cirl.toml (not the reference: only to try the pipeline)")
     p.add_argument("--device", default="cpu", help="where the networks train (sgbench train --device): cpu, cuda")
+    p.add_argument("--allow-dirty", action="store_true",
+                   help="publish records made from uncommitted code too (not for the committed board)")
     p.add_argument("--sgbench", default=str(Path(sys.executable).parent / "sgbench"), help="the sgbench command")
     args = p.parse_args(argv)
     from sgbench.encoders import ENCODERS
@@ -339,7 +417,7 @@ def main(argv=None) -> int:
         print(f"learning_curve.py: error: {exc.args[0] if isinstance(exc, KeyError) else exc}", file=sys.stderr)
         return 2
     curve = Curve(args.out, args.board, args.budget, snapshots, args.text_encoder or DEFAULT_TEXT_ENCODER,
-                  args.episodes, args.hyper, args.sgbench, args.device)
+                  args.episodes, args.hyper, args.sgbench, args.device, args.allow_dirty)
     jobs = [Job(task, protocol, encoder, seed) for task, protocol in tasks for seed in args.seeds
             for encoder in args.encoders]
     failed = 0
@@ -354,14 +432,19 @@ def main(argv=None) -> int:
         args.out.mkdir(parents=True, exist_ok=True)
         todo = []
         for job in jobs:
-            if curve.trained(job) and all(curve.evaluated(job, s) for s in curve.snapshots(job.task)
-                                          if curve.snapshot(job, s).exists()):
+            if curve.finished(job):
+                curve.publish(job)
                 _say(f"skip {job}: trained to {curve.budget} steps, its snapshots evaluated")
             else:
                 todo.append(job)
 
         def one(job: Job) -> int:
-            return run_job(curve, job, after_step=lambda: draw(job.task, job.protocol))
+            def after_step() -> None:
+                with lock:
+                    curve.publish(job)
+                draw(job.task, job.protocol)
+
+            return run_job(curve, job, after_step=after_step)
 
         with stopping_commands(), ThreadPoolExecutor(max_workers=args.jobs) as pool:
             failed = sum(pool.map(one, todo))

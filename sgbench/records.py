@@ -10,6 +10,7 @@ impossible.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sqlite3
 import time
@@ -199,6 +200,34 @@ def recorded_episodes(db: str | Path, split: str | None = None) -> int:
             return int(conn.execute(query, args).fetchone()[0])
     except sqlite3.Error:
         return 0
+
+
+def pack_records(db: str | Path, dest: str | Path) -> None:
+    """``dest`` (``records.sqlite.gz``) becomes a compact, gzip-compressed copy of the records database
+    ``db``: a consistent snapshot (SQLite's backup, so rows still in the write-ahead log come too, even
+    while ``db`` is written), compressed with no name or time in its header (the same database, the
+    same bytes), written beside ``dest`` and moved into place (a kill leaves ``dest`` as it was). The
+    committed boards' form; ``sgbench leaderboard`` reads it as it reads ``db``."""
+    import gzip
+    import shutil
+    import tempfile
+
+    from sgbench.files import write_atomic
+
+    with tempfile.TemporaryDirectory() as tmp:
+        flat = Path(tmp) / "records.sqlite"
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as src, \
+                contextlib.closing(sqlite3.connect(flat)) as dst:
+            src.backup(dst)
+            dst.execute("PRAGMA journal_mode=DELETE")
+            dst.execute("VACUUM")
+
+        def write(path: Path) -> None:
+            with flat.open("rb") as plain, path.open("wb") as raw, \
+                    gzip.GzipFile(filename="", fileobj=raw, mode="wb", compresslevel=9, mtime=0) as packed:
+                shutil.copyfileobj(plain, packed)
+
+        write_atomic(dest, write)
 
 
 def _plugin_change(old: dict | None, new: dict) -> str | None:

@@ -39,7 +39,8 @@ def script(monkeypatch):
 def test_the_curve_has_a_row_per_encoder_and_snapshot_and_a_rerun_redoes_nothing(script, tmp_path):
     board = tmp_path / "board"
     argv = ["--tasks", "two-wall:2", "--budget", "200", "--snapshots", "100,200", "--episodes", "3",
-            "--text-encoder", "hashing", "--out", str(tmp_path / "runs"), "--board", str(board), *TINY]
+            "--text-encoder", "hashing", "--out", str(tmp_path / "runs"), "--board", str(board), "--allow-dirty",
+            *TINY]
     assert script.main(argv) == 0
     assert script.calls == ["train", "evaluate", "evaluate"] * 2
     base = board / "v2" / "training" / "sac-cirl-learning-curve-two-wall"
@@ -61,6 +62,44 @@ def test_the_curve_has_a_row_per_encoder_and_snapshot_and_a_rerun_redoes_nothing
     before = base.with_suffix(".csv").read_text()
     assert script.main(argv) == 0
     assert script.calls == [] and base.with_suffix(".csv").read_text() == before
+    # published: each snapshot's records and each training's log, beside the curve
+    published = board / "v2" / "training" / "sac-cirl-learning-curve-runs" / "two-wall"
+    for encoder in ("none", "scene"):
+        assert len(load_records([published / encoder / "seed0" / "200" / "records.sqlite.gz"])) == 3
+        assert (published / encoder / "seed0" / "training" / "episodes.csv").stat().st_size > 0
+        assert (published / encoder / "seed0" / "training" / "model.json").exists()
+    # on a machine without the runs (a fresh clone), the published snapshots are not trained or played
+    # again, and the curve compiles from them alone
+    import shutil
+
+    shutil.rmtree(tmp_path / "runs")
+    base.with_suffix(".csv").unlink()
+    assert script.main(argv) == 0 and script.calls == []
+    assert base.with_suffix(".csv").read_text() == before
+    assert not (tmp_path / "runs" / "two-wall-v2" / "train").exists()
+
+
+def test_an_encoder_run_in_another_session_joins_the_published_curve(script, tmp_path):
+    board = tmp_path / "board"
+    common = ["--tasks", "pole:1", "--budget", "100", "--snapshots", "100", "--episodes", "2", "--text-encoder",
+              "hashing", "--board", str(board), "--allow-dirty", *TINY]
+    assert script.main(["--encoders", "scene", "--out", str(tmp_path / "session1"), *common]) == 0
+    assert script.main(["--encoders", "none", "--out", str(tmp_path / "session2"), *common]) == 0
+    assert script.calls == ["train", "evaluate"] * 2
+    frame = pd.read_csv(board / "v1" / "training" / "sac-cirl-learning-curve-pole.csv")
+    assert sorted(frame["encoder"]) == ["none", "scene"]  # the first session's line kept, from its published records
+
+
+def test_records_of_uncommitted_code_are_not_published(script, tmp_path, monkeypatch, capsys):
+    board = tmp_path / "board"
+    monkeypatch.setattr(script, "code_versions", lambda db: ["0.4.0+g1234567.dirty"])
+    argv = ["--tasks", "pole:1", "--encoders", "none", "--budget", "100", "--snapshots", "100", "--episodes", "2",
+            "--text-encoder", "hashing", "--out", str(tmp_path / "runs"), "--board", str(board), *TINY]
+    assert script.main(argv) == 0
+    assert not (board / "v1" / "training" / "sac-cirl-learning-curve-runs" / "pole" / "none" / "seed0" / "100").exists()
+    assert "uncommitted code" in capsys.readouterr().out
+    # the curve still draws this invocation's own (unpublished) snapshot
+    assert list(pd.read_csv(board / "v1" / "training" / "sac-cirl-learning-curve-pole.csv")["steps"]) == [100]
 
 
 def test_a_rerun_evaluates_the_written_snapshots_and_summary_draws_only_what_finished(script, tmp_path, capsys):

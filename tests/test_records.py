@@ -7,7 +7,7 @@ import pytest
 
 from sgbench.leaderboard import leaderboard_tables, load_records, write_leaderboard
 from sgbench.protocol import PROTOCOL_VERSION, ProtocolError
-from sgbench.records import SCHEMA, EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256
+from sgbench.records import SCHEMA, EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256, pack_records
 
 
 def run(agent="oracle", seed=0, track="state", budget=0, standard=0, encoder="-", checkpoint=None):
@@ -35,6 +35,21 @@ def test_records_are_unique_and_resumable(tmp_path):
         frame = store.episodes_frame([r.run_id])
         assert list(frame["success"]) == [1, 0]
     assert sqlite3.connect(db).execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_a_packed_copy_holds_every_record_even_from_the_write_ahead_log_and_is_byte_stable(tmp_path):
+    db, r = tmp_path / "records.sqlite", run()
+    store = RecordStore(db).__enter__()  # still open: its last rows may sit in the write-ahead log
+    store.ensure_run(r)
+    for i in range(5):
+        store.add(r.run_id, rec(i, i % 2 == 0))
+    first, second = tmp_path / "a" / "records.sqlite.gz", tmp_path / "b" / "records.sqlite.gz"
+    pack_records(db, first)
+    pack_records(db, second)
+    store.__exit__(None, None, None)
+    assert list(load_records([first])["success"].astype(int)) == [1, 0, 1, 0, 1]
+    assert first.read_bytes() == second.read_bytes()  # no name or time in the gzip header
+    assert sorted(p.name for p in first.parent.iterdir()) == ["records.sqlite.gz"]  # no temporary left
 
 
 def test_run_id_depends_on_what_defines_a_run():
