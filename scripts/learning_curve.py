@@ -14,7 +14,8 @@ and each snapshot one ``sgbench evaluate --checkpoint <run>/snapshots/<steps>/mo
 **val** split (never test), on protocol 1 its one fixed episode set (v1 has no val split). The
 snapshots default to 10k steps, the task's standard budget (``baselines/sac-cirl.toml``), then 50k and
 100k steps (those within the budget, and the budget). One run at a time; ``--jobs 2`` runs two
-(task, encoder, seed) side by side (one core each). Resumable: rerun the same command; an interrupted
+(task, encoder, seed) side by side (one core each); ``--no-train`` only evaluates the snapshots written
+so far (beside trainings that run in another process). Resumable: rerun the same command; an interrupted
 training resumes from its last checkpoint (its snapshots kept), an evaluated snapshot is skipped,
 recorded episodes are kept, and a snapshot already written is evaluated before the training goes on.
 Stopping the script (SIGTERM, Ctrl-C) stops the command it runs; none is left running behind it.
@@ -301,9 +302,9 @@ def _step(what: str, command: list[str], log: Path) -> int:
     return rc
 
 
-def run_job(curve: Curve, job: Job, after_step=lambda: None) -> int:
-    """Evaluate the snapshots written already, train (or resume) to the budget, evaluate the rest; the
-    number of failed commands."""
+def run_job(curve: Curve, job: Job, after_step=lambda: None, train: bool = True) -> int:
+    """Evaluate the snapshots written already, train (or resume) to the budget (unless not ``train``),
+    evaluate the rest; the number of failed commands."""
     failed = 0
 
     def evaluate_written() -> None:
@@ -315,6 +316,8 @@ def run_job(curve: Curve, job: Job, after_step=lambda: None) -> int:
                 after_step()
 
     evaluate_written()
+    if not train:
+        return failed
     if not curve.trained(job):
         failed += _step(f"train {job} to {curve.budget} steps", curve.train_command(job),
                         curve.job_dir(job) / "train.log") != 0
@@ -385,6 +388,9 @@ def main(argv=None) -> int:
                    help="the curves go to <board>/v<P>/training/sac-cirl-learning-curve-<task>.{csv,png,svg}")
     p.add_argument("--jobs", type=int, default=1, help="runs side by side (one core each)")
     p.add_argument("--summary", action="store_true", help="only redraw the curves from what has finished")
+    p.add_argument("--no-train", action="store_true",
+                   help="evaluate (and publish) the snapshots written so far, train nothing: beside a training "
+                        "that runs in another process")
     p.add_argument("--episodes", type=int, default=None,
                    help="episodes a snapshot plays (default: the whole set; fewer only to try the pipeline)")
     p.add_argument("--text-encoder", default=None, help="text encoder (default: sgbench's)")
@@ -444,7 +450,7 @@ def main(argv=None) -> int:
                     curve.publish(job)
                 draw(job.task, job.protocol)
 
-            return run_job(curve, job, after_step=after_step)
+            return run_job(curve, job, after_step=after_step, train=not args.no_train)
 
         with stopping_commands(), ThreadPoolExecutor(max_workers=args.jobs) as pool:
             failed = sum(pool.map(one, todo))
