@@ -440,7 +440,7 @@ def main(argv=None) -> int:
         for job in jobs:
             if curve.finished(job):
                 curve.publish(job)
-                _say(f"skip {job}: trained to {curve.budget} steps, its snapshots evaluated")
+                _say(f"skip {job}: every snapshot evaluated ({curve.budget} steps trained, or all published)")
             else:
                 todo.append(job)
 
