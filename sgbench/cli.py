@@ -162,6 +162,13 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+def _late_ratio_line(r: dict) -> str:
+    """``bench train``'s ratio over the second half of the steps; "the later curriculum levels" only for
+    a training that has a curriculum (start distances played)."""
+    levels = " (the later curriculum levels)" if r["distances"] else ""
+    return f"  ratio over the second half of the steps{levels} {r['late_ratio']:.2f}"
+
+
 def _report_shares(result: dict, json_path: str | None) -> int:
     """Print a benchmark's time shares (``result["share"]``) and write the result as JSON if asked."""
     for part, share in result["share"].items():
@@ -242,7 +249,7 @@ def _cmd_bench(args) -> int:
         print(f"  {agent} {r['steps_per_s']:6.1f} steps/s   bare SB3 SAC {r['bare_steps_per_s']:6.1f} steps/s   "
               f"ratio {r['ratio']:.2f}   ({r['command']})")
         if r["late_ratio"] is not None:
-            print(f"  ratio over the second half of the steps (the later curriculum levels) {r['late_ratio']:.2f}")
+            print(_late_ratio_line(r))
         if r["distances"]:
             print(f"  start distances played (curriculum levels): {', '.join(f'{d:g}' for d in r['distances'])} m")
         if r["distill"]:

@@ -108,7 +108,6 @@ def test_bench_train_times_the_last_distance_level_with_start_distance(tmp_path,
     assert len(err) == 1 and "--start-distance 4" in err[0] and "r_max" in err[0]
 
 
-
 def test_bench_train_reports_no_start_distances_for_a_training_without_curriculum(tmp_path):
     """dagger trains on the task's own starts: its episodes.csv has no level_R values, and none is reported."""
     from sgbench.bench.train import _distances
@@ -118,6 +117,10 @@ def test_bench_train_reports_no_start_distances_for_a_training_without_curriculu
     (tmp_path / "episodes.csv").write_text("episode,level_R,level_phi\n0,1.0,0\n1,1.5,0\n2,1.0,0.5\n")
     assert _distances(tmp_path) == [1.0, 1.5]
     assert _distances(tmp_path / "missing") == []
+    from sgbench.cli import _late_ratio_line
+
+    assert "curriculum" not in _late_ratio_line({"distances": [], "late_ratio": 0.97})  # dagger's
+    assert _late_ratio_line({"distances": [1.0, 3.0], "late_ratio": 0.97}).endswith("curriculum levels) 0.97")
 
 
 # ------------------------------------------------------------------ a command line that explains itself
