@@ -32,7 +32,10 @@ After each step, per task ``<board>/v<P>/training/sac-cirl-learning-curve-<task>
 encoder and snapshot: steps, SR of the scored episodes with its seed- and layout-aware 95% interval,
 :func:`sgbench.stats.seed_aware`) and its figure (``.png``, ``.svg``: one line per encoder, the
 standard budget marked), from every published snapshot of the task (any encoder and seed) and those of
-this invocation's runs evaluated but not published.
+this invocation's runs evaluated but not published. The curve is read against the board of the same
+episode set (``<board>/v1/<task>-state-v1.csv``, ``<board>/v2/<task>-state-v2-val.csv``): its floor, and
+the published ``sac-cirl`` rows at the standard budget (all their seeds), in the CSV's ``floor*`` and
+``board_*`` columns and on the figure.
 """
 
 from __future__ import annotations
@@ -337,7 +340,7 @@ def summary(curve: Curve, task: str, protocol: int, encoders: list[str], seeds: 
 
     from sgbench.files import write_atomic
     from sgbench.leaderboard import load_records
-    from sgbench.viz.learning_curve import curve_table, plot_learning_curve
+    from sgbench.viz.learning_curve import board_references, curve_table, plot_learning_curve
 
     size = curve.set_size(task, protocol)
     folders = [p for p in sorted(curve.published_dir(task, protocol).glob("*/seed*/*/records.sqlite.gz"))
@@ -358,11 +361,20 @@ def summary(curve: Curve, task: str, protocol: int, encoders: list[str], seeds: 
     table.insert(1, "protocol", version)
     table.insert(2, "episode_set", "val" if version == "2" else "v1 fixed set (no val split)")
     table["standard_budget"] = std
+    board_csv = curve.board / f"v{version}" / (f"{task}-state-v1.csv" if version == "1" else f"{task}-state-v2-val.csv")
+    floor, board_rows = board_references(board_csv, AGENT, BUILDER)
+    table["floor"] = floor["name"] if floor else ""
+    for column in ("SR", "lo", "hi"):
+        table[f"floor_{column}"] = floor[column] if floor else float("nan")
+    rows = board_rows.set_index("encoder")
+    for column, source in (("board_SR", "SR"), ("board_lo", "lo"), ("board_hi", "hi"), ("board_seeds", "seeds")):
+        table[column] = table["encoder"].map(rows[source]) if len(rows) else float("nan")
     base = curve.board / f"v{version}" / "training" / f"{AGENT}-learning-curve-{task}"
     write_atomic(base.with_suffix(".csv"), lambda tmp: table.to_csv(tmp, index=False, float_format="%.2f"))
     note = "v1: its one fixed episode set\n(no val split)" if version == "1" else "v2: val split, scored starts"
     title = f"{AGENT} on {task} (protocol v{version}, {split}): SR against training steps"
-    written = [base.with_suffix(".csv"), *plot_learning_curve(table, title, base.with_suffix(".png"), std, note)]
+    written = [base.with_suffix(".csv"), *plot_learning_curve(table, title, base.with_suffix(".png"), std, note,
+                                                              floor=floor, board_rows=board_rows)]
     shown = table.assign(**{c: table[c].map(lambda v: f"{v:.1f}") for c in ("SR", "SR_lo", "SR_hi")})
     with pd.option_context("display.width", 200):
         print(shown[["encoder", "steps", "seeds", "episodes", "SR", "SR_lo", "SR_hi", "per_seed"]].to_string(index=False))

@@ -83,11 +83,23 @@ def test_an_encoder_run_in_another_session_joins_the_published_curve(script, tmp
     board = tmp_path / "board"
     common = ["--tasks", "pole:1", "--budget", "100", "--snapshots", "100", "--episodes", "2", "--text-encoder",
               "hashing", "--board", str(board), "--allow-dirty", *TINY]
+    board_csv = board / "v1" / "pole-state-v1.csv"  # the board the curve is read against
+    board_csv.parent.mkdir(parents=True)
+    pd.DataFrame([dict(agent="dagger", builder="ground-truth", encoder="none", SR=0.3, SR_seed_lo=0.2, SR_seed_hi=0.4,
+                       seeds=3, budget=1000, floor="dagger / ground-truth / none", floor_SR=0.3, floor_lo=0.2,
+                       floor_hi=0.4),
+                  dict(agent="sac-cirl", builder="ground-truth", encoder="scene", SR=0.19, SR_seed_lo=0.15,
+                       SR_seed_hi=0.24, seeds=3, budget=18000, floor="dagger / ground-truth / none", floor_SR=0.3,
+                       floor_lo=0.2, floor_hi=0.4)]).to_csv(board_csv, index=False)
     assert script.main(["--encoders", "scene", "--out", str(tmp_path / "session1"), *common]) == 0
     assert script.main(["--encoders", "none", "--out", str(tmp_path / "session2"), *common]) == 0
     assert script.calls == ["train", "evaluate"] * 2
     frame = pd.read_csv(board / "v1" / "training" / "sac-cirl-learning-curve-pole.csv")
     assert sorted(frame["encoder"]) == ["none", "scene"]  # the first session's line kept, from its published records
+    assert set(frame["floor"]) == {"dagger / ground-truth / none"} and set(frame["floor_SR"]) == {30.0}
+    scene = frame[frame["encoder"] == "scene"].iloc[0]
+    assert (scene["board_SR"], scene["board_lo"], scene["board_hi"], scene["board_seeds"]) == (19.0, 15.0, 24.0, 3)
+    assert frame.loc[frame["encoder"] == "none", "board_SR"].isna().all()  # no sac-cirl none row on this board
 
 
 def test_records_of_uncommitted_code_are_not_published(script, tmp_path, monkeypatch, capsys):

@@ -4,9 +4,13 @@ its training snapshots (:mod:`sgbench.training.snapshots`), one line per graph e
 - :func:`curve_table`: per (encoder, steps) the SR of the scored episodes
   (:func:`sgbench.leaderboard.scored_records`) with the seed- and layout-aware 95% interval
   (:func:`sgbench.stats.seed_aware`), in %;
+- :func:`board_references`: what the curve is read against, from the board's own CSV of the same
+  episode set: its floor (the best graph-free row) and the agent's published rows at the standard
+  budget (all their seeds);
 - :func:`plot_learning_curve`: the figure, in the board figures' style
   (:mod:`sgbench.viz.board_plots`: its fixed encoder colours, line styles, markers and files), the
-  standard budget marked with a vertical line.
+  standard budget marked with a vertical line, the floor as a grey band and the published rows as
+  open markers with their intervals.
 
 A snapshot's records carry its steps as their ``budget`` (the snapshot's sidecar says so), so
 the records alone place a point on the steps axis.
@@ -50,17 +54,54 @@ def curve_table(records: pd.DataFrame, version: str, task: str) -> pd.DataFrame:
     return table.iloc[sorted(range(len(table)), key=lambda i: order.iloc[i])].reset_index(drop=True)
 
 
+def board_references(board_csv: str | Path, agent: str, builder: str) -> tuple[dict | None, pd.DataFrame]:
+    """From a board's CSV (``sgbench leaderboard``'s ``<task>-state-v1.csv`` or
+    ``<task>-state-v2-<split>.csv``): its floor as ``{"name", "SR", "lo", "hi"}`` (%; None where the
+    board has none) and ``agent``'s ``builder`` rows, one per encoder: ``encoder``, ``SR``, ``lo``,
+    ``hi`` (%, the seed-aware interval), ``seeds``, ``budget``. Both empty where there is no CSV."""
+    columns = ["encoder", "SR", "lo", "hi", "seeds", "budget"]
+    path = Path(board_csv)
+    if not path.exists():
+        return None, pd.DataFrame(columns=columns)
+    board = pd.read_csv(path)
+    floor = None
+    named = board.dropna(subset=["floor", "floor_SR"]) if {"floor", "floor_SR"} <= set(board.columns) else board.iloc[:0]
+    if len(named):
+        first = named.iloc[0]
+        floor = dict(name=str(first["floor"]).replace(" / - / -", ""), SR=100 * float(first["floor_SR"]), lo=100 * float(first["floor_lo"]),
+                     hi=100 * float(first["floor_hi"]))
+    mine = board[(board["agent"] == agent) & (board["builder"] == builder)]
+    rows = pd.DataFrame({"encoder": mine["encoder"], "SR": 100 * mine["SR"], "lo": 100 * mine["SR_seed_lo"],
+                         "hi": 100 * mine["SR_seed_hi"], "seeds": mine["seeds"].astype(int),
+                         "budget": mine["budget"].astype(int)}, columns=columns)
+    return floor, rows.reset_index(drop=True)
+
+
 def _steps_label(steps: int) -> str:
     return f"{steps / 1000:g}k" if steps >= 1000 else str(steps)
 
 
 def plot_learning_curve(table: pd.DataFrame, title: str, path: str | Path, standard_budget: int | None = None,
-                        note: str = "") -> list[Path]:
+                        note: str = "", floor: dict | None = None, board_rows: pd.DataFrame | None = None) -> list[Path]:
     """``path`` (PNG) and its SVG: SR (%) against training steps, one line per (agent, builder,
     encoder) of ``table`` (:func:`curve_table`) with its seed-aware band, x ticks at the steps
-    played, a dotted vertical line at ``standard_budget``; ``note`` goes under the legend."""
+    played, a dotted vertical line at ``standard_budget``; ``floor`` (:func:`board_references`) a
+    grey dashed line with its band, ``board_rows`` (of the encoders drawn) open markers with their
+    intervals at their budget; ``note`` goes under the legend."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(WIDTH_IN, HEIGHT_IN))
+    if floor is not None:
+        ax.axhspan(floor["lo"], floor["hi"], color="0.6", alpha=0.18, lw=0, zorder=1)
+        ax.axhline(floor["SR"], color="0.45", lw=1.0, ls="--", zorder=1,
+                   label=f"the board's floor: {floor['name']} {floor['SR']:.1f}%")
+    drawn = set(table["encoder"]) if len(table) else set()
+    for _, row in (board_rows if board_rows is not None else pd.DataFrame()).iterrows():
+        if row["encoder"] not in drawn:
+            continue
+        ax.errorbar([row["budget"]], [row["SR"]], yerr=[[row["SR"] - row["lo"]], [row["hi"] - row["SR"]]], fmt="o",
+                    mfc="white", mec=encoder_colour(row["encoder"]), ecolor=encoder_colour(row["encoder"]), ms=6,
+                    capsize=3, lw=1.0, zorder=4,
+                    label=f"the board's {row['encoder']} row ({int(row['seeds'])} seeds) {row['SR']:.1f}%")
     for (agent, builder, encoder), g in table.groupby(["agent", "builder", "encoder"], sort=False):
         g = g.sort_values("steps")
         colour = encoder_colour(encoder)
