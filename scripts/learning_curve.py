@@ -361,7 +361,8 @@ def summary(curve: Curve, task: str, protocol: int, encoders: list[str], seeds: 
     table.insert(1, "protocol", version)
     table.insert(2, "episode_set", "val" if version == "2" else "v1 fixed set (no val split)")
     table["standard_budget"] = std
-    board_csv = curve.board / f"v{version}" / (f"{task}-state-v1.csv" if version == "1" else f"{task}-state-v2-val.csv")
+    board_name = f"{task}-state-v1.csv" if version == "1" else f"{task}-state-v2-val.csv"  # the same episodes
+    board_csv = curve.board / f"v{version}" / board_name
     floor, board_rows = board_references(board_csv, AGENT, BUILDER)
     table["floor"] = floor["name"] if floor else ""
     for column in ("SR", "lo", "hi"):

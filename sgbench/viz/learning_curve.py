@@ -65,11 +65,12 @@ def board_references(board_csv: str | Path, agent: str, builder: str) -> tuple[d
         return None, pd.DataFrame(columns=columns)
     board = pd.read_csv(path)
     floor = None
-    named = board.dropna(subset=["floor", "floor_SR"]) if {"floor", "floor_SR"} <= set(board.columns) else board.iloc[:0]
+    has_floor = {"floor", "floor_SR", "floor_lo", "floor_hi"} <= set(board.columns)
+    named = board.dropna(subset=["floor", "floor_SR"]) if has_floor else board.iloc[:0]
     if len(named):
         first = named.iloc[0]
-        floor = dict(name=str(first["floor"]).replace(" / - / -", ""), SR=100 * float(first["floor_SR"]), lo=100 * float(first["floor_lo"]),
-                     hi=100 * float(first["floor_hi"]))
+        floor = dict(name=str(first["floor"]).replace(" / - / -", ""), SR=100 * float(first["floor_SR"]),
+                     lo=100 * float(first["floor_lo"]), hi=100 * float(first["floor_hi"]))
     mine = board[(board["agent"] == agent) & (board["builder"] == builder)]
     rows = pd.DataFrame({"encoder": mine["encoder"], "SR": 100 * mine["SR"], "lo": 100 * mine["SR_seed_lo"],
                          "hi": 100 * mine["SR_seed_hi"], "seeds": mine["seeds"].astype(int),
@@ -82,7 +83,8 @@ def _steps_label(steps: int) -> str:
 
 
 def plot_learning_curve(table: pd.DataFrame, title: str, path: str | Path, standard_budget: int | None = None,
-                        note: str = "", floor: dict | None = None, board_rows: pd.DataFrame | None = None) -> list[Path]:
+                        note: str = "", floor: dict | None = None,
+                        board_rows: pd.DataFrame | None = None) -> list[Path]:
     """``path`` (PNG) and its SVG: SR (%) against training steps, one line per (agent, builder,
     encoder) of ``table`` (:func:`curve_table`) with its seed-aware band, x ticks at the steps
     played, a dotted vertical line at ``standard_budget``; ``floor`` (:func:`board_references`) a
