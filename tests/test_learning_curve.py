@@ -130,20 +130,27 @@ def test_a_rerun_evaluates_the_written_snapshots_and_summary_draws_only_what_fin
     script.call = real
     script.calls.clear()
     assert script.main(argv + ["--summary"]) == 0 and script.calls == [] and not csv.exists()
-    assert script.main(argv + ["--no-train"]) == 0
-    assert script.calls == ["evaluate", "evaluate"]  # the snapshots written, nothing trained
+    assert script.main(argv) == 0
+    assert script.calls == ["evaluate", "evaluate"]  # trained already: its snapshots only
     frame = pd.read_csv(csv)
     assert list(frame["steps"]) == [100, 200] and set(frame["episode_set"]) == {"v1 fixed set (no val split)"}
     assert set(frame["episodes"]) == {3}  # v1: every episode counts
     assert "no val split" in capsys.readouterr().out
 
 
-def test_no_train_trains_nothing(script, tmp_path):
-    argv = ["--tasks", "pole:1", "--encoders", "none", "--budget", "200", "--snapshots", "100,200", "--episodes", "3",
-            "--text-encoder", "hashing", "--out", str(tmp_path / "runs"), "--board", str(tmp_path / "board"),
-            "--no-train", *TINY]
-    assert script.main(argv) == 0 and script.calls == []
+def test_no_train_evaluates_the_snapshots_written_and_trains_nothing(script, tmp_path):
+    argv = ["--tasks", "pole:1", "--encoders", "none", "--budget", "200", "--snapshots", "100,200", "--episodes", "2",
+            "--text-encoder", "hashing", "--board", str(tmp_path / "board"), *TINY]
+    nothing = ["--out", str(tmp_path / "empty"), "--no-train"]
+    assert script.main(argv + nothing) == 0 and script.calls == []  # no training there: nothing to do
     assert not (tmp_path / "board" / "v1" / "training" / "sac-cirl-learning-curve-pole.csv").exists()
+    real = script.call
+    script.call = lambda command, log: real(command, log) if command[1] == "train" else 1  # a training, elsewhere
+    assert script.main(argv + ["--out", str(tmp_path / "runs")]) == 1
+    script.call = real
+    script.calls.clear()
+    assert script.main(argv + ["--out", str(tmp_path / "runs"), "--no-train"]) == 0
+    assert script.calls == ["evaluate", "evaluate"]  # its snapshots, and no training
 
 
 @pytest.mark.parametrize("extra, word", [(["--tasks", "pole:3"], "TASK:PROTOCOL"),
