@@ -90,16 +90,10 @@ def records_db(folder: Path) -> Path | None:
 
 def recorded(folder: Path) -> int:
     """Val episodes recorded in ``folder``'s records (0 if none)."""
-    db = records_db(folder)
-    if db is None:
-        return 0
-    if db.suffix == ".gz":
-        from sgbench.leaderboard import load_records
-
-        return int((load_records([db])["split"] == SPLIT).sum())
     from sgbench.records import recorded_episodes
 
-    return recorded_episodes(db, SPLIT)
+    db = records_db(folder)
+    return 0 if db is None else recorded_episodes(db, SPLIT)
 
 
 def run_one(sgbench: str, out: Path, variant: str, seed: int) -> int:

@@ -158,7 +158,9 @@ class Curve:
             "records.sqlite.gz"
 
     def published(self, job: Job, steps: int) -> bool:
-        return packed_episodes(self.published_records(job, steps)) >= self.set_size(job.task, job.protocol)
+        from sgbench.records import recorded_episodes
+
+        return recorded_episodes(self.published_records(job, steps)) >= self.set_size(job.task, job.protocol)
 
     def evaluated(self, job: Job, steps: int) -> bool:
         """The snapshot's whole episode set is recorded: in this invocation's runs, or published."""
@@ -224,15 +226,6 @@ def recorded(folder: Path) -> int:
     from sgbench.records import recorded_episodes
 
     return recorded_episodes(folder / "records.sqlite")
-
-
-def packed_episodes(path: Path) -> int:
-    """Episodes in a published ``records.sqlite.gz`` (0 if there is none)."""
-    if not path.exists():
-        return 0
-    from sgbench.leaderboard import load_records
-
-    return len(load_records([path]))
 
 
 def code_versions(db: Path) -> list[str]:
@@ -340,11 +333,12 @@ def summary(curve: Curve, task: str, protocol: int, encoders: list[str], seeds: 
 
     from sgbench.files import write_atomic
     from sgbench.leaderboard import load_records
+    from sgbench.records import recorded_episodes
     from sgbench.viz.learning_curve import board_references, curve_table, plot_learning_curve
 
     size = curve.set_size(task, protocol)
     folders = [p for p in sorted(curve.published_dir(task, protocol).glob("*/seed*/*/records.sqlite.gz"))
-               if packed_episodes(p) >= size]
+               if recorded_episodes(p) >= size]
     folders += [curve.eval_dir(job, steps) / "records.sqlite"
                 for job in (Job(task, protocol, e, s) for e in encoders for s in seeds)
                 for steps in curve.snapshots(task)

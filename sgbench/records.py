@@ -187,11 +187,23 @@ class EpisodeRecord:
 
 
 def recorded_episodes(db: str | Path, split: str | None = None) -> int:
-    """Episodes in the records database ``db`` (those of ``split`` only, if given), read-only; 0 where
+    """Episodes in the records database ``db`` (those of ``split`` only, if given), read-only: a
+    ``records.sqlite`` or its compressed copy (``records.sqlite.gz``, :func:`pack_records`); 0 where
     there is no database or it cannot be read (a run not started, a file cut short)."""
     db = Path(db)
     if not db.exists():
         return 0
+    if db.suffix == ".gz":
+        import gzip
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            plain = Path(tmp) / "records.sqlite"
+            try:
+                plain.write_bytes(gzip.decompress(db.read_bytes()))
+            except (OSError, EOFError):
+                return 0
+            return recorded_episodes(plain, split)
     query, args = "SELECT COUNT(*) FROM episodes", ()
     if split is not None:
         query, args = "SELECT COUNT(*) FROM episodes JOIN runs USING (run_id) WHERE split = ?", (split,)

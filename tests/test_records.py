@@ -7,7 +7,8 @@ import pytest
 
 from sgbench.leaderboard import leaderboard_tables, load_records, write_leaderboard
 from sgbench.protocol import PROTOCOL_VERSION, ProtocolError
-from sgbench.records import SCHEMA, EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256, pack_records
+from sgbench.records import (SCHEMA, EpisodeRecord, RecordStore, RunInfo, checkpoint_sha256, pack_records,
+                             recorded_episodes)
 
 
 def run(agent="oracle", seed=0, track="state", budget=0, standard=0, encoder="-", checkpoint=None):
@@ -50,6 +51,11 @@ def test_a_packed_copy_holds_every_record_even_from_the_write_ahead_log_and_is_b
     assert list(load_records([first])["success"].astype(int)) == [1, 0, 1, 0, 1]
     assert first.read_bytes() == second.read_bytes()  # no name or time in the gzip header
     assert sorted(p.name for p in first.parent.iterdir()) == ["records.sqlite.gz"]  # no temporary left
+    assert recorded_episodes(first) == 5 == recorded_episodes(db)  # counted in either form
+    cut = tmp_path / "cut" / "records.sqlite.gz"
+    cut.parent.mkdir()
+    cut.write_bytes(first.read_bytes()[:40])  # a copy cut short reads as nothing recorded
+    assert recorded_episodes(cut) == 0
 
 
 def test_run_id_depends_on_what_defines_a_run():
