@@ -88,16 +88,19 @@ def findings(frame: pd.DataFrame, references: dict) -> list[str]:
     last = per_level.sort_values("level_index").groupby(["task", "encoder", "seed"]).tail(1)
     stuck = last["level"].value_counts()
     first = per_level[per_level["level_index"] == 0]
-    span = lambda v, unit="%": f"{v.min():.1f}-{v.max():.1f}{unit}"  # noqa: E731
+    span = lambda v, unit="%": (f"{v.min():.1f}{unit}" if v.min() == v.max()  # noqa: E731
+                                else f"{v.min():.1f}-{v.max():.1f}{unit}")
     count = lambda v: f"{v.min()}" if v.min() == v.max() else f"{v.min()}-{v.max()}"  # noqa: E731
+    runs = lambda n: f"{n} run" if n == 1 else f"{n} runs"  # noqa: E731
     touch = [ref["touch"] for ref in references.values()]
+    n_rows = last[["task", "encoder"]].drop_duplicates().shape[0]
     lines = ["## What the logs show", "",
-             f"- {len(last)} runs ({last[['task', 'encoder']].drop_duplicates().shape[0]} rows x seeds). The last "
-             f"level each run played: " + ", ".join(f"{level} ({n} runs)" for level, n in stuck.items()) + ".",
+             f"- {runs(len(last))} ({n_rows} {'row' if n_rows == 1 else 'rows'} x seeds). The highest "
+             f"level each run reached: " + ", ".join(f"{level} ({runs(n)})" for level, n in stuck.items()) + ".",
              f"- Level 1 is left after {count(first['episodes'])} policy episodes, {count(first['free'])} of them "
              "free (a success in one step: the start is inside the success region)."]
     if len(last):
-        lines.append(f"- At the last level reached: {last['episodes'].min()}-{last['episodes'].max()} policy "
+        lines.append(f"- At the highest level reached: {count(last['episodes'])} policy "
                      f"episodes a run, success {span(last['success_driven'])}, collision {span(last['collision_driven'])}, "
                      f"time-out {span(last['time_out_driven'])}; the success share of the last quarter of them "
                      f"{span(last['last_quarter_success_driven'])}.")
