@@ -101,16 +101,26 @@ class EvalConfig:
                                 protocol=self.protocol_version, split=self.eval_split)
 
 
-def code_version() -> str:
-    """The git commit of the code (with ``+dirty`` for uncommitted changes), else the package version."""
+#: Folders of a checkout that hold results and user docs, not code: a change there leaves the
+#: code that evaluates unchanged, so :func:`code_version` does not call it dirty.
+NOT_CODE = ("leaderboard", "docs")
+
+
+def code_version(root: str | Path | None = None) -> str:
+    """The git commit of the code (with ``.dirty`` for uncommitted changes to tracked files outside
+    :data:`NOT_CODE`), else the package version.
+
+    :param root: the checkout (default: the one this package is imported from).
+    """
     import sgbench
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(root) if root is not None else Path(__file__).resolve().parents[1]
     try:
         rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
                              text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                *(f":(exclude){folder}" for folder in NOT_CODE)],
+                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
         return f"{sgbench.__version__}+{rev}{'.dirty' if dirty else ''}"
     except (OSError, subprocess.SubprocessError):
         return sgbench.__version__

@@ -129,3 +129,23 @@ def test_leaderboard_rows_name_non_default_options():
     assert _with_options("sac-cirl", '{"curriculum": false}') == "sac-cirl (curriculum=false)"
     assert _with_options("noisy", {"miss_prob": 0.3, "jitter": 0.1}) == "noisy (jitter=0.1, miss_prob=0.3)"
     assert _with_options("scene", "{}") == "scene" and _with_options("-", None) == "-"
+
+
+def test_code_version_is_dirty_for_code_changes_not_for_results_or_docs(tmp_path):
+    from sgbench.evaluate import code_version
+
+    git = lambda *a: subprocess.run(["git", "-C", str(tmp_path), *a], check=True, capture_output=True)  # noqa: E731
+    git("init", "-q")
+    for name in ("sgbench/agent.py", "leaderboard/v2/board.csv", "docs/index.md"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("a\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "first")
+    clean = code_version(tmp_path)
+    assert "+" in clean and not clean.endswith(".dirty")
+    (tmp_path / "leaderboard/v2/board.csv").write_text("b\n")  # a board compiled again
+    (tmp_path / "docs/index.md").write_text("b\n")
+    (tmp_path / "notes.txt").write_text("untracked\n")
+    assert code_version(tmp_path) == clean
+    (tmp_path / "sgbench/agent.py").write_text("b\n")  # the code that evaluates changed
+    assert code_version(tmp_path) == clean + ".dirty"
