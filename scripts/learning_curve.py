@@ -457,7 +457,10 @@ def main(argv=None) -> int:
                     curve.publish(job)
                 draw(job.task, job.protocol)
 
-            return run_job(curve, job, after_step=after_step, train=not args.no_train)
+            failed = run_job(curve, job, after_step=after_step, train=not args.no_train)
+            with lock:  # snapshots evaluated by another process while the training still runs
+                curve.publish(job)
+            return failed
 
         with stopping_commands(), ThreadPoolExecutor(max_workers=args.jobs) as pool:
             failed = sum(pool.map(one, todo))

@@ -153,6 +153,27 @@ def test_no_train_evaluates_the_snapshots_written_and_trains_nothing(script, tmp
     assert script.calls == ["evaluate", "evaluate"]  # its snapshots, and no training
 
 
+def test_no_train_publishes_snapshots_evaluated_elsewhere_while_the_training_runs(script, tmp_path):
+    board, runs = tmp_path / "board", tmp_path / "runs"
+    argv = ["--tasks", "pole:1", "--encoders", "none", "--budget", "200", "--snapshots", "100,200", "--episodes", "2",
+            "--text-encoder", "hashing", "--out", str(runs), "--board", str(board), "--allow-dirty", *TINY]
+    assert script.main(argv) == 0
+    published = board / "v1" / "training" / "sac-cirl-learning-curve-runs" / "pole" / "none" / "seed0"
+    import shutil
+
+    shutil.rmtree(published)  # evaluated by another process (another board), not published here yet
+    job = script.Job("pole", 1, "none", 0)
+    curve = script.Curve(runs, board, 200, (100, 200), "hashing", 2, TINY[1::2], "sgbench")
+    (curve.settings(job).run_dir() / "model.zip").unlink()  # and the training still running
+    script.calls.clear()
+    assert script.main(argv + ["--no-train"]) == 0
+    assert script.calls == []  # nothing left to play
+    from sgbench.leaderboard import load_records
+
+    assert all(len(load_records([published / s / "records.sqlite.gz"])) == 2 for s in ("100", "200"))
+    assert not (published / "training").exists()  # the log is published once the training is done
+
+
 @pytest.mark.parametrize("extra, word", [(["--tasks", "pole:3"], "TASK:PROTOCOL"),
                                          (["--snapshots", "100,900"], "outside 1..200"),
                                          (["--jobs", "0"], "--jobs"),
