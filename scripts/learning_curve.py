@@ -230,9 +230,9 @@ def recorded(folder: Path) -> int:
 
 def code_versions(db: Path) -> list[str]:
     """The ``code_version`` of every run in the records database ``db``."""
-    import sqlite3
+    from sgbench.records import open_records
 
-    with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True)) as conn:
+    with open_records(db) as conn:
         return [row[0] for row in conn.execute("SELECT code_version FROM runs")]
 
 

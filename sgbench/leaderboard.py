@@ -12,18 +12,14 @@ mixed in one table. Everything is written atomically (temporary file, then renam
 from __future__ import annotations
 
 import glob
-import gzip
-import os
 import sqlite3
-import tempfile
-from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import pandas as pd
 
 from sgbench.files import write_atomic as _atomic
 from sgbench.protocol import ProtocolError, is_scored, success_distance_of, wilson_interval
-from sgbench.records import PARTIAL_SUFFIX, TRAIN_KEYS
+from sgbench.records import PARTIAL_SUFFIX, TRAIN_KEYS, open_records
 from sgbench.registry import options_dict as _options_dict
 from sgbench.registry import with_options as _with_options
 from sgbench.stats import (STATS_EXPLANATION, floor_columns, has_splits, seed_aware_columns, split_labels,
@@ -39,58 +35,6 @@ COMMITTED_RECORDS = tuple(Path(__file__).resolve().parents[1] / "leaderboard" / 
 RECORD_FILES = ("records.sqlite", "records.sqlite.gz")
 """What a records folder holds: a run's database, or its gzip-compressed copy (the committed boards':
 about a third of the size)."""
-
-
-@contextmanager
-def open_records(path: str | Path):
-    """A read connection to a records database, ``records.sqlite`` or its ``.gz`` copy (unpacked into
-    a temporary file for the connection's life)."""
-    path = Path(path)
-    packed = path.suffix == ".gz"
-    with tempfile.TemporaryDirectory(prefix="sgbench-records-") if packed else nullcontext() as tmp:
-        if packed:
-            plain = Path(tmp) / "records.sqlite"
-            try:
-                plain.write_bytes(gzip.decompress(path.read_bytes()))
-            except (OSError, EOFError) as exc:
-                raise ProtocolError(f"{path}: not a gzip-compressed records database ({exc}); leave it out") from None
-            path = plain
-        with _read_only_connection(path) as conn:
-            yield conn
-
-
-@contextmanager
-def _read_only_connection(path: Path):
-    """A connection that only reads ``path``, wherever it lies: a read-only mount or folder included.
-
-    SQLite opens a WAL database for reading only where it may create its ``-shm`` index beside it;
-    where it may not (a read-only location), a database with no pending write-ahead log is opened
-    ``immutable`` (read as it lies, nothing created), and one with a log is read from a copy of both
-    files (its last records are in the log)."""
-    uri = path.resolve().as_uri()
-    conn = sqlite3.connect(f"{uri}?mode=ro", uri=True)
-    try:
-        try:
-            conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
-        except sqlite3.OperationalError:
-            if not (path.is_file() and os.access(path, os.R_OK)) or os.access(path.parent, os.W_OK):
-                raise  # not a matter of a read-only location: said as it is
-            conn.close()
-            wal = path.with_name(path.name + "-wal")
-            if wal.exists() and wal.stat().st_size > 0:
-                with tempfile.TemporaryDirectory(prefix="sgbench-records-") as tmp:
-                    import shutil
-
-                    copy = Path(tmp) / path.name
-                    shutil.copyfile(path, copy)
-                    shutil.copyfile(wal, copy.with_name(copy.name + "-wal"))
-                    with _read_only_connection(copy) as inner:
-                        yield inner
-                return
-            conn = sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True)
-        yield conn
-    finally:
-        conn.close()
 
 
 def check_board_fit(frame: pd.DataFrame, meta_version: str | None, source) -> None:

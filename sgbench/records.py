@@ -11,9 +11,13 @@ impossible.
 from __future__ import annotations
 
 import contextlib
+import gzip
 import json
+import os
 import sqlite3
+import tempfile
 import time
+from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -193,25 +197,66 @@ def recorded_episodes(db: str | Path, split: str | None = None) -> int:
     db = Path(db)
     if not db.exists():
         return 0
-    if db.suffix == ".gz":
-        import gzip
-        import tempfile
-
-        with tempfile.TemporaryDirectory() as tmp:
-            plain = Path(tmp) / "records.sqlite"
-            try:
-                plain.write_bytes(gzip.decompress(db.read_bytes()))
-            except (OSError, EOFError):
-                return 0
-            return recorded_episodes(plain, split)
     query, args = "SELECT COUNT(*) FROM episodes", ()
     if split is not None:
         query, args = "SELECT COUNT(*) FROM episodes JOIN runs USING (run_id) WHERE split = ?", (split,)
     try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as conn:
+        with open_records(db) as conn:
             return int(conn.execute(query, args).fetchone()[0])
-    except sqlite3.Error:
+    except (ProtocolError, sqlite3.Error):
         return 0
+
+
+@contextmanager
+def open_records(path: str | Path):
+    """A read connection to a records database, ``records.sqlite`` or its ``.gz`` copy (unpacked into
+    a temporary file for the connection's life)."""
+    path = Path(path)
+    packed = path.suffix == ".gz"
+    with tempfile.TemporaryDirectory(prefix="sgbench-records-") if packed else nullcontext() as tmp:
+        if packed:
+            plain = Path(tmp) / "records.sqlite"
+            try:
+                plain.write_bytes(gzip.decompress(path.read_bytes()))
+            except (OSError, EOFError) as exc:
+                raise ProtocolError(f"{path}: not a gzip-compressed records database ({exc}); leave it out") from None
+            path = plain
+        with _read_only_connection(path) as conn:
+            yield conn
+
+
+@contextmanager
+def _read_only_connection(path: Path):
+    """A connection that only reads ``path``, wherever it lies: a read-only mount or folder included.
+
+    SQLite opens a WAL database for reading only where it may create its ``-shm`` index beside it;
+    where it may not (a read-only location), a database with no pending write-ahead log is opened
+    ``immutable`` (read as it lies, nothing created), and one with a log is read from a copy of both
+    files (its last records are in the log)."""
+    uri = path.resolve().as_uri()
+    conn = sqlite3.connect(f"{uri}?mode=ro", uri=True)
+    try:
+        try:
+            conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError:
+            if not (path.is_file() and os.access(path, os.R_OK)) or os.access(path.parent, os.W_OK):
+                raise  # not a matter of a read-only location: said as it is
+            conn.close()
+            wal = path.with_name(path.name + "-wal")
+            if wal.exists() and wal.stat().st_size > 0:
+                with tempfile.TemporaryDirectory(prefix="sgbench-records-") as tmp:
+                    import shutil
+
+                    copy = Path(tmp) / path.name
+                    shutil.copyfile(path, copy)
+                    shutil.copyfile(wal, copy.with_name(copy.name + "-wal"))
+                    with _read_only_connection(copy) as inner:
+                        yield inner
+                return
+            conn = sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True)
+        yield conn
+    finally:
+        conn.close()
 
 
 def pack_records(db: str | Path, dest: str | Path) -> None:
@@ -220,9 +265,7 @@ def pack_records(db: str | Path, dest: str | Path) -> None:
     while ``db`` is written), compressed with no name or time in its header (the same database, the
     same bytes), written beside ``dest`` and moved into place (a kill leaves ``dest`` as it was). The
     committed boards' form; ``sgbench leaderboard`` reads it as it reads ``db``."""
-    import gzip
     import shutil
-    import tempfile
 
     from sgbench.files import write_atomic
 

@@ -48,9 +48,7 @@ def _median(values):
 
 def measure_speeds(shipped_dir: Path | None = None, records_dirs: list[Path] | None = None) -> list[Speed]:
     """The table from the shipped checkpoints' sidecars and the committed records (see the module)."""
-    import gzip
-    import sqlite3
-    import tempfile
+    from sgbench.records import open_records
 
     shipped_dir = shipped_dir or ROOT / "baselines" / "checkpoints"
     records_dirs = records_dirs or [ROOT / "leaderboard" / b / "records" for b in ("v1", "v2")]
@@ -62,15 +60,9 @@ def measure_speeds(shipped_dir: Path | None = None, records_dirs: list[Path] | N
     episodes: dict[tuple, list] = {}
     for folder in records_dirs:
         for packed in sorted(folder.glob("**/records.sqlite.gz")):
-            with tempfile.NamedTemporaryFile(suffix=".sqlite") as tmp:
-                tmp.write(gzip.decompress(packed.read_bytes()))
-                tmp.flush()
-                conn = sqlite3.connect(tmp.name)
-                try:
-                    rows = conn.execute("SELECT r.agent, r.task, r.protocol_version, AVG(e.wall_time) FROM episodes e "
-                                        "JOIN runs r USING (run_id) GROUP BY r.run_id").fetchall()
-                finally:
-                    conn.close()
+            with open_records(packed) as conn:
+                rows = conn.execute("SELECT r.agent, r.task, r.protocol_version, AVG(e.wall_time) FROM episodes e "
+                                    "JOIN runs r USING (run_id) GROUP BY r.run_id").fetchall()
             for agent, task, version, wall in rows:
                 episodes.setdefault((agent, task, str(version)), []).append(wall)
     rows = []
